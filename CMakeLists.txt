@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(vggt_slam VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(VGGT_SLAM_BUILD_TESTS "Build the GoogleTest suites" ON)
+option(VGGT_SLAM_BUILD_BENCHMARKS "Build the benchmarks in benchmarks/" ON)
+option(VGGT_SLAM_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(VGGT_SLAM_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(VggtSlamHelpers)
+
+if(VGGT_SLAM_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video)
+find_package(OpenImageIO REQUIRED)
+find_package(flann REQUIRED)
+find_package(Torch REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(CLI11 REQUIRED)
+if(VGGT_SLAM_BUILD_TESTS)
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+  enable_testing()
+endif()
+
+# Shared test data lives beside the checkout (../shared); tests may override it
+# with the VGGT_SLAM_SHARED_DIR environment variable.
+set(VGGT_SLAM_SHARED_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared" CACHE PATH
+    "Folder with the shared fixtures and data")
+
+if(VGGT_SLAM_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
+add_subdirectory(src)
+add_subdirectory(tools)
+if(VGGT_SLAM_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

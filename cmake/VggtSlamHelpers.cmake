@@ -1,0 +1,38 @@
+# Helpers that give every library, test and tool of the project the same flags.
+
+set(VGGT_SLAM_WARNINGS -Wall -Wextra -Werror)
+
+# vggt_slam_add_library(<module> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
+# Creates target vggt_slam_<module> and alias vggt_slam::<module>.
+function(vggt_slam_add_library module)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
+  set(target vggt_slam_${module})
+  add_library(${target} STATIC ${ARG_SOURCES})
+  add_library(vggt_slam::${module} ALIAS ${target})
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_compile_options(${target} PRIVATE ${VGGT_SLAM_WARNINGS})
+  target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+# vggt_slam_add_test(<name> SOURCES ... DEPS ... LABELS ...)
+# One GoogleTest executable per source file; every test case becomes a CTest
+# test with the given labels, run from the project root so that relative data
+# paths such as ../shared work as documented.
+function(vggt_slam_add_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  if(NOT VGGT_SLAM_BUILD_TESTS)
+    return()
+  endif()
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 600)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE ${VGGT_SLAM_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} vggt_slam::testing GTest::gtest GTest::gtest_main)
+  gtest_discover_tests(${name}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+    DISCOVERY_MODE PRE_TEST
+    PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
+               ENVIRONMENT "VGGT_SLAM_BINARY_DIR=${PROJECT_BINARY_DIR}")
+endfunction()

@@ -1,0 +1,34 @@
+// Test support shared by every test executable (library vggt_slam::testing).
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace vggt_slam::testing {
+
+// The shared data folder: $VGGT_SLAM_SHARED_DIR, else ../shared beside the
+// project root (as configured by CMake).
+std::filesystem::path SharedDir();
+
+// A path inside SharedDir(), e.g. SharedPath("data/tum_fr1").
+std::filesystem::path SharedPath(const std::string& relative);
+
+// The project's source and build folders.
+std::filesystem::path SourceDir();
+std::filesystem::path BinaryDir();
+
+// The built vggt-slam executable.
+std::filesystem::path CliPath();
+
+// A fresh, empty folder under the system temp dir, unique per call.
+std::filesystem::path MakeTempDir(const std::string& label);
+
+// Runs a shell command; returns its exit code and captures stdout and stderr.
+struct CommandResult {
+  int exit_code = -1;
+  std::string out;
+  std::string err;
+};
+CommandResult RunCommand(const std::string& command);
+
+}  // namespace vggt_slam::testing

@@ -1,0 +1,22 @@
+// Wall-clock stopwatch for per-stage timings in reports.
+#pragma once
+
+#include <chrono>
+
+namespace vggt_slam {
+
+class Timer {
+ public:
+  Timer() : start_(std::chrono::steady_clock::now()) {}
+  void Restart() { start_ = std::chrono::steady_clock::now(); }
+  double ElapsedSeconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                         start_)
+        .count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_;
+};
+
+}  // namespace vggt_slam

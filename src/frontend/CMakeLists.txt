@@ -1,0 +1,1 @@
+# Module frontend: see docs/architecture.md. Sources are added as the module grows.

@@ -1,0 +1,1 @@
+# Module io: see docs/architecture.md.

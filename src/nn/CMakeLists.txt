@@ -1,0 +1,1 @@
+# Module nn: see docs/architecture.md. Sources are added as the module grows.

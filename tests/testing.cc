@@ -1,0 +1,65 @@
+#include "vggt_slam/testing/testing.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+
+namespace vggt_slam::testing {
+namespace fs = std::filesystem;
+
+fs::path SharedDir() {
+  if (const char* env = std::getenv("VGGT_SLAM_SHARED_DIR")) return env;
+  return VGGT_SLAM_DEFAULT_SHARED_DIR;
+}
+
+fs::path SharedPath(const std::string& relative) {
+  return SharedDir() / relative;
+}
+
+fs::path SourceDir() { return VGGT_SLAM_SOURCE_DIR; }
+
+fs::path BinaryDir() {
+  if (const char* env = std::getenv("VGGT_SLAM_BINARY_DIR")) return env;
+  return VGGT_SLAM_DEFAULT_BINARY_DIR;
+}
+
+fs::path CliPath() { return BinaryDir() / "tools" / "vggt-slam"; }
+
+fs::path MakeTempDir(const std::string& label) {
+  static std::atomic<int> counter{0};
+  const fs::path dir = fs::temp_directory_path() /
+                       ("vggt_slam_test_" + label + "_" +
+                        std::to_string(::getpid()) + "_" +
+                        std::to_string(counter.fetch_add(1)));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+namespace {
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+}  // namespace
+
+CommandResult RunCommand(const std::string& command) {
+  const fs::path dir = MakeTempDir("cmd");
+  const std::string full = command + " > " + (dir / "out").string() + " 2> " +
+                           (dir / "err").string() + " < /dev/null";
+  const int status = std::system(full.c_str());
+  CommandResult result;
+  result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  result.out = Slurp(dir / "out");
+  result.err = Slurp(dir / "err");
+  fs::remove_all(dir);
+  return result;
+}
+
+}  // namespace vggt_slam::testing

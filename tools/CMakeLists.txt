@@ -1,0 +1,7 @@
+# The vggt-slam executable: one *_command.cc per subcommand, each only parsing
+# flags and calling a library.
+file(GLOB VGGT_SLAM_COMMAND_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_command.cc)
+add_executable(vggt-slam vggt_slam.cc cli.cc ${VGGT_SLAM_COMMAND_SOURCES})
+target_compile_options(vggt-slam PRIVATE ${VGGT_SLAM_WARNINGS})
+target_compile_definitions(vggt-slam PRIVATE VGGT_SLAM_VERSION="${PROJECT_VERSION}")
+target_link_libraries(vggt-slam PRIVATE CLI11::CLI11 vggt_slam::util)

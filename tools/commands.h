@@ -1,0 +1,8 @@
+// One entry point per subcommand. Each parses its options and calls a typed
+// library function; see docs/cli.md.
+#pragma once
+
+namespace vggt_slam::cli {
+
+
+}  // namespace vggt_slam::cli
