@@ -1,0 +1,48 @@
+// What the network (or the simulator) predicts for one submap: the data that
+// flows from the front end into the back end and the exports.
+//
+// Conventions (METHOD.md §3): frame 0 of a submap has cam_from_world = I;
+// intrinsics are in pixels of the network's input grid (width x height, e.g.
+// 518 x 392); depth is along the camera z axis in the submap's own (unknown)
+// scale; point of pixel (u, v) in its camera: depth(v, u) * K^-1 [u v 1]^T,
+// with pixel centres at integer coordinates as in VGGT.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vggt_slam/geometry/rigid.h"
+
+namespace vggt_slam {
+
+// Row-major float image: rows = height, cols = width.
+using ImageF =
+    Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+
+struct FramePrediction {
+  int keyframe_index = -1;   // index into the run's keyframe list
+  std::string image_name;    // path relative to --image_path
+  double timestamp_s = 0.0;  // from the file name (METHOD.md §6)
+  Rigid3d cam_from_world = Rigid3d::Identity();           // E_i
+  Eigen::Matrix3d intrinsics = Eigen::Matrix3d::Identity();  // K_i
+  ImageF depth;       // D_i, height x width
+  ImageF confidence;  // C_i, same size
+  // Optional colours of the network input, height*width*3 RGB, row-major.
+  std::vector<uint8_t> rgb;
+
+  int width() const { return static_cast<int>(depth.cols()); }
+  int height() const { return static_cast<int>(depth.rows()); }
+};
+
+struct SubmapPrediction {
+  int submap_index = -1;
+  bool is_loop_closure = false;
+  // Regular submaps: frame 0 is the overlap frame (the previous submap's last
+  // keyframe), except for the first submap. Loop-closure submaps: exactly
+  // two frames [query frame, retrieved frame].
+  std::vector<FramePrediction> frames;
+};
+
+}  // namespace vggt_slam
