@@ -1,1 +1,13 @@
-# Benchmarks: run by hand, see benchmarks/README.md
+# Benchmarks: built with the project, run by hand (never from ctest).
+# See benchmarks/README.md for how to run them and report results.
+find_package(benchmark REQUIRED)
+
+# vggt_slam_add_benchmark(<name> SOURCES ... DEPS ...)
+function(vggt_slam_add_benchmark name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_compile_options(${name} PRIVATE ${VGGT_SLAM_WARNINGS})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} benchmark::benchmark)
+endfunction()
+
+# One line per benchmark below.
