@@ -25,7 +25,7 @@ struct FramePrediction {
   int keyframe_index = -1;   // index into the run's keyframe list
   std::string image_name;    // path relative to --image_path
   double timestamp_s = 0.0;  // from the file name (METHOD.md §6)
-  Rigid3d cam_from_world = Rigid3d::Identity();           // E_i
+  Rigid3d cam_from_world = Rigid3d::Identity();              // E_i
   Eigen::Matrix3d intrinsics = Eigen::Matrix3d::Identity();  // K_i
   ImageF depth;       // D_i, height x width
   ImageF confidence;  // C_i, same size
@@ -44,5 +44,15 @@ struct SubmapPrediction {
   // two frames [query frame, retrieved frame].
   std::vector<FramePrediction> frames;
 };
+
+// The submap's confidence threshold (METHOD.md §3): the `percent`-th
+// percentile (numpy's default linear interpolation) of all confidence values
+// of all its frames, plus 1e-6. A pixel is confident when C > threshold.
+// Throws InputError naming the submap when it has no pixels or a confidence
+// is not finite, or when percent is outside [0, 100].
+float ConfidenceThreshold(const SubmapPrediction& submap, double percent);
+
+// Point of pixel (u, v) in the frame's own camera: D(v, u) K^-1 [u v 1]^T.
+Eigen::Vector3d PointInCamera(const FramePrediction& frame, int u, int v);
 
 }  // namespace vggt_slam

@@ -1,0 +1,68 @@
+// Global reconstruction from the optimised graph (METHOD.md §6): cameras from
+// P_i = [K_i | 0] H_i^-1, world points X_w = H_i [X_i; 1].
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "vggt_slam/backend/submap_graph.h"
+#include "vggt_slam/frontend/submap.h"
+#include "vggt_slam/geometry/rigid.h"
+
+namespace vggt_slam {
+
+using Matrix34d = Eigen::Matrix<double, 3, 4>;
+
+// M = upper * rotation with `upper` upper-triangular with a positive diagonal
+// and `rotation` orthogonal (det = sign of det M). Throws InputError naming
+// `context` when M is singular or not finite.
+void RqDecomposition(const Eigen::Matrix3d& matrix,
+                     Eigen::Matrix3d* upper,
+                     Eigen::Matrix3d* rotation,
+                     const std::string& context);
+
+// A pinhole camera recovered from a projection matrix.
+struct ProjectiveCamera {
+  Eigen::Matrix3d intrinsics = Eigen::Matrix3d::Identity();  // K', K'33 = 1
+  Rigid3d cam_from_world = Rigid3d::Identity();              // det R = +1
+};
+// P ~ K' [R | t] with K' upper-triangular, positive diagonal, K'33 = 1 and
+// det R = +1 (P's sign is chosen accordingly). Throws InputError naming
+// `context` when the left 3x3 block is singular or P is not finite.
+ProjectiveCamera DecomposeProjection(const Matrix34d& projection,
+                                     const std::string& context);
+
+// P = [K | 0] H^-1: maps homogeneous world points to the node's image.
+Matrix34d NodeProjection(const Eigen::Matrix3d& intrinsics,
+                         const Eigen::Matrix4d& world_from_node);
+
+struct KeyframeCamera {
+  int keyframe_index = -1;
+  int node_id = -1;
+  int submap_index = -1;
+  double timestamp_s = 0.0;
+  std::string image_name;
+  Eigen::Matrix3d intrinsics = Eigen::Matrix3d::Identity();  // corrected K'
+  Rigid3d world_from_cam = Rigid3d::Identity();
+};
+// Each keyframe once, in keyframe order (node order when keyframe indices are
+// unset): the copy of the earliest regular submap wins, loop-closure nodes are
+// skipped.
+std::vector<KeyframeCamera> KeyframeTrajectory(const SubmapGraph& graph);
+
+// World points of the pixels of `frame` with confidence > threshold (every
+// `stride`-th pixel in both directions), X_w = H [D K^-1 [u v 1]; 1]
+// de-homogenised; points with non-finite or non-positive depth or at infinity
+// are dropped. `colors`, when given, receives the matching RGB of frame.rgb
+// (must then be filled).
+std::vector<Eigen::Vector3d> WorldPoints(
+    const Eigen::Matrix4d& world_from_node,
+    const FramePrediction& frame,
+    float confidence_threshold,
+    int stride = 1,
+    std::vector<std::array<uint8_t, 3>>* colors = nullptr);
+
+}  // namespace vggt_slam

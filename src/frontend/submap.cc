@@ -1,0 +1,59 @@
+#include "vggt_slam/frontend/submap.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "vggt_slam/util/error.h"
+
+namespace vggt_slam {
+
+float ConfidenceThreshold(const SubmapPrediction& submap, double percent) {
+  if (!(percent >= 0.0 && percent <= 100.0)) {
+    VGGT_SLAM_THROW_INPUT("confidence threshold percentile "
+                          << percent << " for submap " << submap.submap_index
+                          << ": must be in [0, 100]");
+  }
+  std::vector<float> values;
+  size_t total = 0;
+  for (const FramePrediction& frame : submap.frames) {
+    total += static_cast<size_t>(frame.confidence.size());
+  }
+  values.reserve(total);
+  for (size_t f = 0; f < submap.frames.size(); ++f) {
+    const ImageF& confidence = submap.frames[f].confidence;
+    if (!confidence.allFinite()) {
+      VGGT_SLAM_THROW_INPUT("submap " << submap.submap_index << ", frame " << f
+                                      << ": confidence map has non-finite "
+                                         "values; expected finite confidences");
+    }
+    values.insert(
+        values.end(), confidence.data(), confidence.data() + confidence.size());
+  }
+  if (values.empty()) {
+    VGGT_SLAM_THROW_INPUT("submap " << submap.submap_index
+                                    << ": no confidence values (no frames or "
+                                       "empty confidence maps)");
+  }
+  // numpy.percentile's default ("linear"): interpolate between the two order
+  // statistics around position percent/100 * (n - 1).
+  const double position =
+      percent / 100.0 * static_cast<double>(values.size() - 1);
+  const size_t lower = static_cast<size_t>(std::floor(position));
+  const double fraction = position - static_cast<double>(lower);
+  std::nth_element(values.begin(), values.begin() + lower, values.end());
+  const double lower_value = values[lower];
+  double value = lower_value;
+  if (lower + 1 < values.size() && fraction > 0.0) {
+    const double upper_value =
+        *std::min_element(values.begin() + lower + 1, values.end());
+    value = lower_value + fraction * (upper_value - lower_value);
+  }
+  return static_cast<float>(value + 1e-6);
+}
+
+Eigen::Vector3d PointInCamera(const FramePrediction& frame, int u, int v) {
+  const double depth = frame.depth(v, u);
+  return depth * (frame.intrinsics.inverse() * Eigen::Vector3d(u, v, 1.0));
+}
+
+}  // namespace vggt_slam
