@@ -1,10 +1,25 @@
 # Module io: see docs/architecture.md.
+# Debian's libzip CMake config insists on the zipcmp/zipmerge tools of another
+# package; pkg-config needs only libzip-dev.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
+
+# The tensor-file readers form their own library so that nn can load weights
+# without depending on the rest of io.
+vggt_slam_add_library(tensorio
+  SOURCES safetensors.cc
+  PUBLIC_DEPS vggt_slam::util
+  PRIVATE_DEPS nlohmann_json::nlohmann_json PkgConfig::LIBZIP)
+
+vggt_slam_add_test(io_safetensors_test SOURCES safetensors_test.cc
+  DEPS vggt_slam::tensorio nlohmann_json::nlohmann_json LABELS unit)
 
 vggt_slam_add_library(io
   SOURCES
     trajectory.cc
   PUBLIC_DEPS
     vggt_slam::geometry
+    vggt_slam::tensorio
     vggt_slam::util)
 
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)

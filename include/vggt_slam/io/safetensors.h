@@ -1,11 +1,17 @@
-// The safetensors tensor-file format (https://github.com/huggingface/safetensors):
-// 8-byte little-endian header length N, N bytes of UTF-8 JSON
-// {name: {"dtype", "shape", "data_offsets": [begin, end]}, "__metadata__": {...}},
-// then the raw little-endian C-contiguous data block.
+// The safetensors tensor-file format
+// (https://github.com/huggingface/safetensors): 8-byte little-endian header
+// length N, N bytes of UTF-8 JSON {name: {"dtype", "shape", "data_offsets":
+// [begin, end]}, "__metadata__": {...}}, then the raw little-endian
+// C-contiguous data block.
 //
 // Reading memory-maps the file and hands out views into it without copying.
 // The parser is safe on hostile files: every inconsistency is an InputError
-// naming the file and the offending tensor, never a crash.
+// naming the file and the offending tensor, never a crash. Validation follows
+// the reference implementation: the header is at most 100 MB of UTF-8 JSON
+// starting with '{', names are unique, `__metadata__` maps strings to
+// strings, every tensor has exactly "dtype", "shape" and "data_offsets", and
+// the tensors tile the data block exactly (no overlap, no gap, no trailing
+// bytes), so that no byte of the file is unaccounted for.
 #pragma once
 
 #include <cstddef>
@@ -26,6 +32,9 @@ const char* DTypeName(DType dtype);
 size_t DTypeSize(DType dtype);
 
 // A read-only view of one tensor's bytes (owned by the file it came from).
+// `data` is aligned to the dtype size when the writer aligned the data block
+// (the safetensors library and WriteSafetensors do); a hand-made file may
+// place a tensor at any byte offset.
 struct TensorView {
   DType dtype = DType::kF32;
   std::vector<int64_t> shape;
@@ -41,10 +50,9 @@ class SafetensorsFile {
   static std::shared_ptr<const SafetensorsFile> Open(
       const std::filesystem::path& path);
   // Parses an in-memory buffer (used by the fuzz target and tests); the
-  // buffer is copied.
+  // buffer is copied. `label` stands for the file name in error messages.
   static std::shared_ptr<const SafetensorsFile> FromBuffer(
-      const std::string& bytes,
-      const std::string& label);
+      const std::string& bytes, const std::string& label);
 
   ~SafetensorsFile();
   SafetensorsFile(const SafetensorsFile&) = delete;
@@ -65,9 +73,10 @@ class SafetensorsFile {
   void Parse(const std::string& label);
 
   std::filesystem::path path_;
-  const std::byte* mapped_ = nullptr;  // whole file (mmap or owned buffer)
+  const std::byte* mapped_ = nullptr;  // whole file (mmap or buffer_)
   size_t mapped_size_ = 0;
-  bool owns_buffer_ = false;
+  bool is_mapped_ = false;         // mapped_ came from mmap
+  std::vector<std::byte> buffer_;  // owned copy for FromBuffer
   std::vector<std::string> names_;
   std::map<std::string, TensorView> tensors_;
   std::map<std::string, std::string> metadata_;
@@ -81,7 +90,11 @@ struct NamedTensor {
   std::vector<std::byte> bytes;
 };
 
-// Writes a safetensors file atomically (temporary name, then rename).
+// Writes a safetensors file atomically (temporary name, then rename). The
+// header is padded with spaces to a multiple of 8 bytes and the tensors are
+// laid out by decreasing dtype size (stable), so every tensor is aligned to
+// its dtype when the file is mapped. Throws InputError on duplicate or
+// reserved names and when a tensor's byte count does not match its shape.
 void WriteSafetensors(const std::filesystem::path& path,
                       const std::vector<NamedTensor>& tensors,
                       const std::map<std::string, std::string>& metadata = {});
