@@ -23,3 +23,5 @@ vggt_slam_add_library(io
     vggt_slam::util)
 
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)
+
+vggt_slam_add_fuzzer(io_safetensors_fuzz SOURCES safetensors_fuzz.cc DEPS vggt_slam::tensorio)

@@ -193,7 +193,10 @@ std::shared_ptr<const SafetensorsFile> SafetensorsFile::FromBuffer(
   std::shared_ptr<SafetensorsFile> file(new SafetensorsFile());
   file->path_ = label;
   file->buffer_.resize(bytes.size());
-  std::memcpy(file->buffer_.data(), bytes.data(), bytes.size());
+  // memcpy with an empty vector's null data() is undefined even for 0 bytes.
+  if (!bytes.empty()) {
+    std::memcpy(file->buffer_.data(), bytes.data(), bytes.size());
+  }
   file->mapped_ = file->buffer_.data();
   file->mapped_size_ = file->buffer_.size();
   file->Parse(label);

@@ -250,6 +250,7 @@ const std::string kData8 = "01234567";
 
 TEST(SafetensorsHostile, FileShorterThanTheLengthField) {
   ExpectRejected("abc", {"too small"});
+  ExpectRejected("", {"too small"});
 }
 
 TEST(SafetensorsHostile, HeaderLengthBeyondTheFile) {
