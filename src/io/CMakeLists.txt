@@ -7,20 +7,30 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 # The tensor-file readers form their own library so that nn can load weights
 # without depending on the rest of io.
 vggt_slam_add_library(tensorio
-  SOURCES safetensors.cc
+  SOURCES tensor_source.cc safetensors.cc torch_checkpoint.cc
   PUBLIC_DEPS vggt_slam::util
   PRIVATE_DEPS nlohmann_json::nlohmann_json PkgConfig::LIBZIP)
 
 vggt_slam_add_test(io_safetensors_test SOURCES safetensors_test.cc
   DEPS vggt_slam::tensorio nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(io_torch_checkpoint_test SOURCES torch_checkpoint_test.cc
+  DEPS vggt_slam::tensorio PkgConfig::LIBZIP LABELS unit)
 
 vggt_slam_add_library(io
   SOURCES
     trajectory.cc
+    colmap_model.cc
+    dense_map.cc
+    export.cc
+    network_grid.cc
+    ply.cc
   PUBLIC_DEPS
     vggt_slam::geometry
     vggt_slam::tensorio
-    vggt_slam::util)
+    vggt_slam::util
+  PRIVATE_DEPS
+    opencv_core
+    opencv_imgcodecs)
 
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)
 

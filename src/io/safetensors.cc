@@ -31,45 +31,6 @@ constexpr uint64_t kMaxHeaderBytes = 100'000'000;
 constexpr int kMaxJsonDepth = 2;
 constexpr char kMetadataKey[] = "__metadata__";
 
-struct DTypeInfo {
-  DType dtype;
-  const char* name;
-  size_t size;
-};
-constexpr std::array<DTypeInfo, 10> kDTypes = {{{DType::kF64, "F64", 8},
-                                                {DType::kF32, "F32", 4},
-                                                {DType::kF16, "F16", 2},
-                                                {DType::kBF16, "BF16", 2},
-                                                {DType::kI64, "I64", 8},
-                                                {DType::kI32, "I32", 4},
-                                                {DType::kI16, "I16", 2},
-                                                {DType::kI8, "I8", 1},
-                                                {DType::kU8, "U8", 1},
-                                                {DType::kBool, "BOOL", 1}}};
-
-const DTypeInfo* FindDType(const std::string& name) {
-  for (const DTypeInfo& info : kDTypes) {
-    if (name == info.name) return &info;
-  }
-  return nullptr;
-}
-
-const DTypeInfo& Info(DType dtype) {
-  for (const DTypeInfo& info : kDTypes) {
-    if (info.dtype == dtype) return info;
-  }
-  VGGT_SLAM_CHECK(false, "unhandled dtype " << static_cast<int>(dtype));
-}
-
-std::string ValidDTypeNames() {
-  std::string names;
-  for (const DTypeInfo& info : kDTypes) {
-    if (!names.empty()) names += ", ";
-    names += info.name;
-  }
-  return names;
-}
-
 // A non-negative JSON integer, or nullopt for anything else (negative,
 // fractional, boolean, string, or beyond uint64).
 std::optional<uint64_t> AsUnsigned(const Json& value) {
@@ -133,25 +94,6 @@ struct Entry {
 };
 
 }  // namespace
-
-DType ParseDType(const std::string& name) {
-  const DTypeInfo* info = FindDType(name);
-  if (info == nullptr) {
-    VGGT_SLAM_THROW_INPUT("unknown dtype '"
-                          << name << "' (valid: " << ValidDTypeNames() << ")");
-  }
-  return info->dtype;
-}
-
-const char* DTypeName(DType dtype) { return Info(dtype).name; }
-
-size_t DTypeSize(DType dtype) { return Info(dtype).size; }
-
-int64_t TensorView::NumElements() const {
-  int64_t count = 1;
-  for (int64_t dim : shape) count *= dim;
-  return count;
-}
 
 std::shared_ptr<const SafetensorsFile> SafetensorsFile::Open(
     const std::filesystem::path& path) {
@@ -280,19 +222,19 @@ void SafetensorsFile::Parse(const std::string& label) {
     if (dtype_it == value.end() || !dtype_it->is_string()) {
       VGGT_SLAM_THROW_INPUT(where << " has no string field 'dtype'");
     }
-    const DTypeInfo* dtype = FindDType(dtype_it->get<std::string>());
-    if (dtype == nullptr) {
-      VGGT_SLAM_THROW_INPUT(where << " has unknown dtype '"
-                                  << dtype_it->get<std::string>()
-                                  << "' (valid: " << ValidDTypeNames() << ")");
+    DType dtype;
+    try {
+      dtype = ParseDType(dtype_it->get<std::string>());
+    } catch (const InputError& error) {
+      VGGT_SLAM_THROW_INPUT(where << " has " << error.what());
     }
     const auto shape_it = value.find("shape");
     if (shape_it == value.end() || !shape_it->is_array()) {
       VGGT_SLAM_THROW_INPUT(where << " has no array field 'shape'");
     }
     TensorView view;
-    view.dtype = dtype->dtype;
-    uint64_t num_bytes = dtype->size;
+    view.dtype = dtype;
+    uint64_t num_bytes = DTypeSize(dtype);
     for (const Json& dim_json : *shape_it) {
       const std::optional<uint64_t> dim = AsUnsigned(dim_json);
       if (!dim ||
@@ -331,8 +273,8 @@ void SafetensorsFile::Parse(const std::string& label) {
     if (*end - *begin != num_bytes) {
       VGGT_SLAM_THROW_INPUT(
           where << ": data_offsets [" << *begin << ", " << *end << "] hold "
-                << (*end - *begin) << " bytes but " << dtype->name << " shape "
-                << shape_it->dump() << " needs " << num_bytes);
+                << (*end - *begin) << " bytes but " << DTypeName(dtype)
+                << " shape " << shape_it->dump() << " needs " << num_bytes);
     }
     view.data = mapped_ + data_begin + *begin;
     view.num_bytes = static_cast<size_t>(num_bytes);

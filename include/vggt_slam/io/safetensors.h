@@ -22,29 +22,11 @@
 #include <string>
 #include <vector>
 
+#include "vggt_slam/io/tensor_source.h"
+
 namespace vggt_slam {
 
-enum class DType { kF64, kF32, kF16, kBF16, kI64, kI32, kI16, kI8, kU8, kBool };
-
-// "F32" <-> DType::kF32 etc.; ParseDType throws InputError on unknown names.
-DType ParseDType(const std::string& name);
-const char* DTypeName(DType dtype);
-size_t DTypeSize(DType dtype);
-
-// A read-only view of one tensor's bytes (owned by the file it came from).
-// `data` is aligned to the dtype size when the writer aligned the data block
-// (the safetensors library and WriteSafetensors do); a hand-made file may
-// place a tensor at any byte offset.
-struct TensorView {
-  DType dtype = DType::kF32;
-  std::vector<int64_t> shape;
-  const std::byte* data = nullptr;
-  size_t num_bytes = 0;
-
-  int64_t NumElements() const;
-};
-
-class SafetensorsFile {
+class SafetensorsFile final : public TensorSource {
  public:
   // Maps and validates `path`. Throws InputError on any malformed content.
   static std::shared_ptr<const SafetensorsFile> Open(
@@ -54,16 +36,16 @@ class SafetensorsFile {
   static std::shared_ptr<const SafetensorsFile> FromBuffer(
       const std::string& bytes, const std::string& label);
 
-  ~SafetensorsFile();
+  ~SafetensorsFile() override;
   SafetensorsFile(const SafetensorsFile&) = delete;
   SafetensorsFile& operator=(const SafetensorsFile&) = delete;
 
-  const std::filesystem::path& path() const { return path_; }
+  const std::filesystem::path& path() const override { return path_; }
   // Tensor names in file order (sorted by data offset).
-  const std::vector<std::string>& names() const { return names_; }
-  bool Contains(const std::string& name) const;
+  const std::vector<std::string>& names() const override { return names_; }
+  bool Contains(const std::string& name) const override;
   // Throws InputError naming the file when `name` is absent.
-  const TensorView& Get(const std::string& name) const;
+  const TensorView& Get(const std::string& name) const override;
   const std::map<std::string, std::string>& metadata() const {
     return metadata_;
   }
@@ -80,14 +62,6 @@ class SafetensorsFile {
   std::vector<std::string> names_;
   std::map<std::string, TensorView> tensors_;
   std::map<std::string, std::string> metadata_;
-};
-
-// A tensor to write: name, dtype, shape and its bytes (C-contiguous, LE).
-struct NamedTensor {
-  std::string name;
-  DType dtype = DType::kF32;
-  std::vector<int64_t> shape;
-  std::vector<std::byte> bytes;
 };
 
 // Writes a safetensors file atomically (temporary name, then rename). The
