@@ -19,18 +19,10 @@ vggt_slam_add_test(io_torch_checkpoint_test SOURCES torch_checkpoint_test.cc
 vggt_slam_add_library(io
   SOURCES
     trajectory.cc
-    colmap_model.cc
-    dense_map.cc
-    export.cc
-    network_grid.cc
-    ply.cc
   PUBLIC_DEPS
     vggt_slam::geometry
     vggt_slam::tensorio
-    vggt_slam::util
-  PRIVATE_DEPS
-    opencv_core
-    opencv_imgcodecs)
+    vggt_slam::util)
 
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)
 
