@@ -27,3 +27,4 @@ vggt_slam_add_library(io
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)
 
 vggt_slam_add_fuzzer(io_safetensors_fuzz SOURCES safetensors_fuzz.cc DEPS vggt_slam::tensorio)
+vggt_slam_add_fuzzer(io_torch_checkpoint_fuzz SOURCES torch_checkpoint_fuzz.cc DEPS vggt_slam::tensorio)
