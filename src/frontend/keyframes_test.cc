@@ -1,0 +1,140 @@
+#include "vggt_slam/frontend/keyframes.h"
+
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "vggt_slam/testing/testing.h"
+#include "vggt_slam/util/error.h"
+
+namespace vggt_slam {
+namespace {
+
+// A textured image with structure at several scales (like a real scene, so
+// that every pyramid level has something to track), large enough that the
+// shifted windows stay inside it.
+cv::Mat TexturedCanvas(int width, int height) {
+  cv::RNG rng(7);
+  cv::Mat sum(height, width, CV_32FC1, cv::Scalar(0));
+  for (int cell : {64, 24, 8}) {
+    cv::Mat noise(height / cell + 2, width / cell + 2, CV_32FC1);
+    rng.fill(noise, cv::RNG::UNIFORM, 0.0, 1.0);
+    cv::Mat layer;
+    cv::resize(noise, layer, cv::Size(), cell, cell, cv::INTER_CUBIC);
+    sum += layer(cv::Rect(0, 0, width, height));
+  }
+  cv::Mat canvas;
+  sum.convertTo(canvas, CV_8UC1, 255.0 / 3.0);
+  return canvas;
+}
+
+// The 320x240 window of `canvas` whose left edge is at `x`.
+cv::Mat Window(const cv::Mat& canvas, int x) {
+  return canvas(cv::Rect(x, 40, 320, 240)).clone();
+}
+
+TEST(KeyframeSelectorTest, PureTranslationTriggersAtTheDisparityThreshold) {
+  const cv::Mat canvas = TexturedCanvas(800, 320);
+  KeyframeSelector selector;
+  // 7 px per frame: the keyframe at x = 0 is followed by 7 frames below
+  // 50 px (7 ... 49) and the 8th frame at 56 px becomes the next keyframe.
+  std::vector<int> keyframes;
+  for (int frame = 0; frame <= 20; ++frame) {
+    const KeyframeDecision decision =
+        selector.Process(Window(canvas, 7 * frame));
+    if (decision.is_keyframe) keyframes.push_back(frame);
+    if (frame > 0 && !decision.is_keyframe) {
+      EXPECT_GT(decision.num_tracked, 100) << frame;
+    }
+    if (frame == 7) {
+      EXPECT_NEAR(decision.mean_disparity_px, 49.0, 0.5);
+    }
+  }
+  EXPECT_EQ(keyframes, (std::vector<int>{0, 8, 16}));
+  EXPECT_EQ(selector.num_keyframes(), 3);
+  EXPECT_EQ(selector.num_frames(), 21);
+}
+
+TEST(KeyframeSelectorTest, FirstFrameIsAKeyframe) {
+  KeyframeSelector selector;
+  const KeyframeDecision decision =
+      selector.Process(Window(TexturedCanvas(800, 320), 0));
+  EXPECT_TRUE(decision.is_keyframe);
+  EXPECT_EQ(decision.reason, "first frame");
+}
+
+TEST(KeyframeSelectorTest, TexturelessFramesLoseTrackAndBecomeKeyframes) {
+  KeyframeSelector selector;
+  const cv::Mat blank(240, 320, CV_8UC1, cv::Scalar(128));
+  EXPECT_TRUE(selector.Process(blank).is_keyframe);
+  const KeyframeDecision second = selector.Process(blank);
+  EXPECT_TRUE(second.is_keyframe);
+  EXPECT_EQ(second.reason, "lost track");
+  EXPECT_EQ(second.num_tracked, 0);
+}
+
+TEST(KeyframeSelectorTest, IdenticalFramesAreNotKeyframes) {
+  KeyframeSelector selector;
+  const cv::Mat image = Window(TexturedCanvas(800, 320), 0);
+  selector.Process(image);
+  const KeyframeDecision decision = selector.Process(image);
+  EXPECT_FALSE(decision.is_keyframe);
+  EXPECT_LT(decision.mean_disparity_px, 0.05);
+}
+
+TEST(KeyframeSelectorTest, RejectsBadImages) {
+  KeyframeSelector selector;
+  EXPECT_THROW(selector.Process(cv::Mat()), InputError);
+  EXPECT_THROW(selector.Process(cv::Mat(10, 10, CV_8UC3)), InputError);
+  selector.Process(cv::Mat(240, 320, CV_8UC1, cv::Scalar(0)));
+  try {
+    selector.Process(cv::Mat(100, 320, CV_8UC1, cv::Scalar(0)));
+    FAIL() << "expected InputError";
+  } catch (const InputError& error) {
+    EXPECT_NE(std::string(error.what()).find("320x100"), std::string::npos)
+        << error.what();
+  }
+}
+
+TEST(KeyframeSelectorTest, RejectsBadOptions) {
+  KeyframeSelectorOptions options;
+  options.min_disparity_px = 0.0;
+  std::string why;
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_NE(why.find("min_disparity_px"), std::string::npos);
+  EXPECT_THROW(KeyframeSelector{options}, InputError);
+}
+
+TEST(KeyframeSelectorTest, RealSequenceKeyframesAreSpacedByDisparity) {
+  // 7-Scenes redkitchen, the first 60 frames (30 Hz hand-held motion): the
+  // selector must skip frames, and every keyframe after the first must have
+  // been triggered by a displacement above the threshold or by lost tracks.
+  KeyframeSelector selector;
+  int keyframes = 0;
+  for (int i = 0; i < 60; ++i) {
+    char name[64];
+    std::snprintf(name, sizeof(name), "frame-%06d.color.jpg", i);
+    const cv::Mat gray = cv::imread(
+        testing::SharedPath(std::string("data/sevenscenes_redkitchen/") + name)
+            .string(),
+        cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(gray.empty()) << name;
+    const KeyframeDecision decision = selector.Process(gray);
+    if (!decision.is_keyframe) {
+      EXPECT_LE(decision.mean_disparity_px, 50.0);
+      continue;
+    }
+    ++keyframes;
+    if (i > 0) {
+      EXPECT_TRUE(decision.mean_disparity_px > 50.0 ||
+                  decision.num_tracked < 10)
+          << i;
+    }
+  }
+  EXPECT_GE(keyframes, 2);
+  EXPECT_LT(keyframes, 30);
+}
+
+}  // namespace
+}  // namespace vggt_slam
