@@ -19,12 +19,26 @@ vggt_slam_add_test(io_torch_checkpoint_test SOURCES torch_checkpoint_test.cc
 vggt_slam_add_library(io
   SOURCES
     trajectory.cc
+    colmap_model.cc
+    dense_map.cc
+    export.cc
+    network_grid.cc
+    ply.cc
   PUBLIC_DEPS
     vggt_slam::geometry
     vggt_slam::tensorio
-    vggt_slam::util)
+    vggt_slam::util
+  PRIVATE_DEPS
+    opencv_core
+    opencv_imgcodecs)
 
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)
 
 vggt_slam_add_fuzzer(io_safetensors_fuzz SOURCES safetensors_fuzz.cc DEPS vggt_slam::tensorio)
 vggt_slam_add_fuzzer(io_torch_checkpoint_fuzz SOURCES torch_checkpoint_fuzz.cc DEPS vggt_slam::tensorio)
+
+vggt_slam_add_test(io_colmap_model_test SOURCES colmap_model_test.cc DEPS vggt_slam::io LABELS unit)
+vggt_slam_add_test(io_dense_map_test SOURCES dense_map_test.cc DEPS vggt_slam::io LABELS unit)
+vggt_slam_add_test(io_export_test SOURCES export_test.cc DEPS vggt_slam::io LABELS unit)
+vggt_slam_add_test(io_network_grid_test SOURCES network_grid_test.cc DEPS vggt_slam::io LABELS unit)
+vggt_slam_add_test(io_ply_test SOURCES ply_test.cc DEPS vggt_slam::io LABELS unit)
