@@ -24,13 +24,15 @@ vggt_slam_add_library(io
     export.cc
     network_grid.cc
     ply.cc
+    image.cc
   PUBLIC_DEPS
     vggt_slam::geometry
     vggt_slam::tensorio
     vggt_slam::util
   PRIVATE_DEPS
     opencv_core
-    opencv_imgcodecs)
+    opencv_imgcodecs
+    OpenImageIO::OpenImageIO)
 
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)
 
@@ -42,3 +44,4 @@ vggt_slam_add_test(io_dense_map_test SOURCES dense_map_test.cc DEPS vggt_slam::i
 vggt_slam_add_test(io_export_test SOURCES export_test.cc DEPS vggt_slam::io LABELS unit)
 vggt_slam_add_test(io_network_grid_test SOURCES network_grid_test.cc DEPS vggt_slam::io LABELS unit)
 vggt_slam_add_test(io_ply_test SOURCES ply_test.cc DEPS vggt_slam::io LABELS unit)
+vggt_slam_add_test(io_image_test SOURCES image_test.cc DEPS vggt_slam::io LABELS unit)

@@ -1,1 +1,36 @@
-# Module nn: see docs/architecture.md. Sources are added as the module grows.
+# Module nn: VGGT (and the DINOv2 ViT that SALAD reuses) in libtorch.
+# libtorch stays private: the public headers in include/vggt_slam/nn use plain
+# C++ types only. Only layers.cc, vit.cc, vggt_model.cc, weights.cc and
+# vggt.cc include ATen (each costs a slow compile; keep that list short).
+vggt_slam_add_library(nn
+  SOURCES
+    vggt_config.cc
+    precision.cc
+    preprocess.cc
+    match_score.cc
+    vggt_files.cc
+    layers.cc
+    vit.cc
+    vggt_model.cc
+    weights.cc
+    vggt.cc
+  PUBLIC_DEPS vggt_slam::util vggt_slam::tensorio
+  PRIVATE_DEPS torch nlohmann_json::nlohmann_json)
+if(TORCH_CUDA_LIBRARIES)
+  target_compile_definitions(vggt_slam_nn PRIVATE VGGT_SLAM_WITH_CUDA=1)
+endif()
+
+vggt_slam_add_test(nn_vggt_config_test SOURCES vggt_config_test.cc
+  DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(nn_precision_test SOURCES precision_test.cc DEPS vggt_slam::nn LABELS unit)
+vggt_slam_add_test(nn_match_score_test SOURCES match_score_test.cc DEPS vggt_slam::nn LABELS unit)
+vggt_slam_add_test(nn_vggt_files_test SOURCES vggt_files_test.cc DEPS vggt_slam::nn LABELS unit)
+# The preprocessing parity test decodes the fixture PNGs with io.
+vggt_slam_add_test(nn_preprocess_test SOURCES preprocess_test.cc
+  DEPS vggt_slam::nn vggt_slam::io LABELS parity)
+vggt_slam_add_test(nn_weights_test SOURCES weights_test.cc DEPS vggt_slam::nn torch LABELS unit)
+vggt_slam_add_test(nn_vit_test SOURCES vit_test.cc DEPS vggt_slam::nn torch LABELS parity)
+vggt_slam_add_test(nn_vggt_model_test SOURCES vggt_model_test.cc
+  DEPS vggt_slam::nn torch LABELS parity)
+vggt_slam_add_test(nn_vggt_test SOURCES vggt_test.cc
+  DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS parity)

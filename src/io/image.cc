@@ -1,0 +1,147 @@
+#include "vggt_slam/io/image.h"
+
+#include <OpenImageIO/imageio.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <atomic>
+#include <string>
+#include <system_error>
+#include <vector>
+
+#include "vggt_slam/util/error.h"
+#include "vggt_slam/util/file.h"
+#include "vggt_slam/util/string.h"
+
+namespace vggt_slam {
+namespace fs = std::filesystem;
+
+ImageU8 ReadImage(const fs::path& path) {
+  RequireFile(path, "image");
+  // PNG alpha is unassociated; OpenImageIO would premultiply it on read
+  // unless asked not to, which would break compositing onto white.
+  OIIO::ImageSpec config;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  auto input = OIIO::ImageInput::open(path.string(), &config);
+  if (!input) {
+    VGGT_SLAM_THROW_INPUT("cannot decode image " << path.string() << ": "
+                                                 << OIIO::geterror());
+  }
+  const OIIO::ImageSpec& spec = input->spec();
+  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 ||
+      spec.depth > 1) {
+    VGGT_SLAM_THROW_INPUT("image " << path.string()
+                                   << " is not a 2-D image with channels");
+  }
+  const int channels = std::min(spec.nchannels, 4);
+  ImageU8 image(spec.width, spec.height, channels);
+  bool ok = false;
+  if (spec.format == OIIO::TypeDesc::UINT16) {
+    std::vector<uint16_t> wide(image.pixels.size());
+    ok = input->read_image(
+        0, 0, 0, channels, OIIO::TypeDesc::UINT16, wide.data());
+    std::transform(
+        wide.begin(), wide.end(), image.pixels.begin(), [](uint16_t v) {
+          return static_cast<uint8_t>(v >> 8);
+        });
+  } else {
+    ok = input->read_image(
+        0, 0, 0, channels, OIIO::TypeDesc::UINT8, image.pixels.data());
+  }
+  if (!ok) {
+    VGGT_SLAM_THROW_INPUT("cannot decode image " << path.string() << ": "
+                                                 << input->geterror());
+  }
+  input->close();
+  return image;
+}
+
+void WriteImage(const fs::path& path, const ImageU8& image) {
+  if (image.empty() || image.channels < 1 || image.channels > 4) {
+    VGGT_SLAM_THROW_INPUT("cannot write an empty image to " << path.string());
+  }
+  static std::atomic<unsigned> counter{0};
+  // Keep the extension last so that OpenImageIO picks the format.
+  fs::path temp =
+      path.parent_path() /
+      (path.stem().string() + ".tmp." + std::to_string(::getpid()) + "." +
+       std::to_string(counter.fetch_add(1)) + path.extension().string());
+  auto output = OIIO::ImageOutput::create(temp.string());
+  if (!output) {
+    VGGT_SLAM_THROW_INPUT("cannot write image " << path.string()
+                                                << ": unsupported format ("
+                                                << OIIO::geterror() << ")");
+  }
+  OIIO::ImageSpec spec(
+      image.width, image.height, image.channels, OIIO::TypeDesc::UINT8);
+  // Our pixels are unassociated (straight) alpha, as PNG stores them;
+  // without this the writer would divide the colours by alpha.
+  spec.attribute("oiio:UnassociatedAlpha", 1);
+  const bool ok =
+      output->open(temp.string(), spec) &&
+      output->write_image(OIIO::TypeDesc::UINT8, image.pixels.data()) &&
+      output->close();
+  if (!ok) {
+    std::error_code ignored;
+    fs::remove(temp, ignored);
+    VGGT_SLAM_THROW_INPUT("cannot write image " << path.string() << ": "
+                                                << output->geterror());
+  }
+  std::error_code error;
+  fs::rename(temp, path, error);
+  if (error) {
+    std::error_code ignored;
+    fs::remove(temp, ignored);
+    VGGT_SLAM_THROW_INPUT("cannot move " << temp.string() << " to "
+                                         << path.string() << ": "
+                                         << error.message());
+  }
+}
+
+std::vector<fs::path> ListImageFiles(const fs::path& folder) {
+  if (!fs::is_directory(folder)) {
+    VGGT_SLAM_THROW_INPUT("image folder " << folder.string()
+                                          << " does not exist");
+  }
+  static const char* const kExtensions[] = {
+      ".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"};
+  std::vector<fs::path> files;
+  for (const fs::directory_entry& entry : fs::directory_iterator(folder)) {
+    if (!entry.is_regular_file()) continue;
+    const std::string extension = ToLower(entry.path().extension().string());
+    for (const char* known : kExtensions) {
+      if (extension == known) files.push_back(entry.path());
+    }
+  }
+  if (files.empty()) {
+    VGGT_SLAM_THROW_INPUT("image folder " << folder.string()
+                                          << " holds no png/jpg/jpeg/bmp/"
+                                             "tif/tiff/webp file");
+  }
+  std::sort(files.begin(), files.end());
+  return files;
+}
+
+std::vector<fs::path> ReadImageList(const fs::path& list_file) {
+  const std::vector<std::string> lines = ReadLines(list_file);
+  std::vector<fs::path> files;
+  for (size_t i = 0; i < lines.size(); ++i) {
+    const std::string_view line = Trim(lines[i]);
+    if (line.empty() || line.front() == '#') continue;
+    fs::path path(std::string{line});
+    if (path.is_relative()) path = list_file.parent_path() / path;
+    if (!fs::is_regular_file(path)) {
+      VGGT_SLAM_THROW_INPUT(list_file.string()
+                            << ":" << i + 1 << ": image " << path.string()
+                            << " does not exist");
+    }
+    files.push_back(path);
+  }
+  if (files.empty()) {
+    VGGT_SLAM_THROW_INPUT("image list " << list_file.string()
+                                        << " names no image");
+  }
+  return files;
+}
+
+}  // namespace vggt_slam

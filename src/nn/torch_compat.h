@@ -1,0 +1,74 @@
+// The one place where libtorch version differences live (STYLE.md: one shim
+// header per library). Everything in src/nn includes ATen through here.
+//
+//   libtorch >= 2.0: at::scaled_dot_product_attention (fused kernels, flash
+//                    attention on CUDA).
+//   libtorch 1.13:   an explicit softmax(q k^T / sqrt(d)) v, chunked over the
+//                    queries so that no full N x N score matrix exists at once.
+#pragma once
+
+#include <ATen/ATen.h>
+#include <torch/version.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+namespace vggt_slam::nn {
+
+#if TORCH_VERSION_MAJOR >= 2
+inline constexpr bool kHasFusedAttention = true;
+#else
+inline constexpr bool kHasFusedAttention = false;
+#endif
+
+// Bytes of attention scores the explicit fallback may hold per query chunk.
+inline constexpr int64_t kAttentionScoreBudgetBytes = int64_t{256} << 20;
+
+// Warns once per process that the slower explicit attention is in use.
+void WarnExplicitAttentionOnce();
+
+// softmax(q k^T / sqrt(head_dim)) v over the last two dims of
+// (batch, heads, tokens, head_dim) tensors, computed the way the reference
+// generated its fixtures on torch 1.13: (q * d^-0.5) @ k^T, softmax, @ v.
+// Low-precision inputs take the softmax in float32.
+inline at::Tensor ExplicitAttention(const at::Tensor& q,
+                                    const at::Tensor& k,
+                                    const at::Tensor& v) {
+  const double scale = std::pow(static_cast<double>(q.size(-1)), -0.5);
+  const at::Tensor k_t = k.transpose(-2, -1);
+  const int64_t num_queries = q.size(-2);
+  const int64_t rows_per_query = q.numel() / (num_queries * q.size(-1));
+  const int64_t bytes_per_query = rows_per_query * k.size(-2) * 4;
+  const int64_t chunk = std::max<int64_t>(
+      1, kAttentionScoreBudgetBytes / std::max<int64_t>(bytes_per_query, 1));
+  auto attend = [&](const at::Tensor& q_part) {
+    at::Tensor scores = at::matmul(q_part * scale, k_t);
+    if (scores.scalar_type() == at::kFloat) {
+      return at::matmul(at::softmax(scores, -1), v);
+    }
+    return at::matmul(at::softmax(scores, -1, at::kFloat).to(v.scalar_type()),
+                      v);
+  };
+  if (chunk >= num_queries) return attend(q);
+  std::vector<at::Tensor> parts;
+  for (int64_t begin = 0; begin < num_queries; begin += chunk) {
+    parts.push_back(
+        attend(q.narrow(-2, begin, std::min(chunk, num_queries - begin))));
+  }
+  return at::cat(parts, -2);
+}
+
+// The attention used by every block: fused where libtorch has it.
+inline at::Tensor ScaledDotProductAttention(const at::Tensor& q,
+                                            const at::Tensor& k,
+                                            const at::Tensor& v) {
+#if TORCH_VERSION_MAJOR >= 2
+  return at::scaled_dot_product_attention(q, k, v);
+#else
+  WarnExplicitAttentionOnce();
+  return ExplicitAttention(q, k, v);
+#endif
+}
+
+}  // namespace vggt_slam::nn

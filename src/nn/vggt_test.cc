@@ -1,0 +1,155 @@
+// The public VggtPredictor on the tiny fixture model: its outputs must be the
+// reference's (fixtures (d) and (f) of ../shared/fixtures/vggt).
+#include "vggt_slam/nn/vggt.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/testing/testing.h"
+#include "vggt_slam/util/error.h"
+
+namespace vggt_slam {
+namespace {
+
+std::filesystem::path Fixture(const std::string& name) {
+  return testing::SharedPath("fixtures/vggt/" + name);
+}
+
+VggtOptions TinyOptions() {
+  VggtOptions options;
+  options.model_path = Fixture("vggt_tiny.weights.safetensors");
+  options.model_config = "models/configs/vggt-tiny-test.json";
+  options.device = ComputeDevice::kCpu;
+  options.precision = Precision::kFp32;
+  return options;
+}
+
+std::vector<float> Floats(const SafetensorsFile& file,
+                          const std::string& name) {
+  const TensorView& view = file.Get(name);
+  const auto* data = reinterpret_cast<const float*>(view.data);
+  return {data, data + view.NumElements()};
+}
+
+ImageBatch Frames(const SafetensorsFile& file, const std::string& name) {
+  const TensorView& view = file.Get(name);  // (1, S, 3, H, W)
+  ImageBatch batch;
+  batch.num_images = static_cast<int>(view.shape[1]);
+  batch.height = static_cast<int>(view.shape[3]);
+  batch.width = static_cast<int>(view.shape[4]);
+  batch.pixels = Floats(file, name);
+  return batch;
+}
+
+double MaxAbsDiff(const std::vector<float>& a, const std::vector<float>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  if (a.size() != b.size()) return INFINITY;
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    worst = std::max(worst, std::abs(static_cast<double>(a[i]) - b[i]));
+  }
+  return worst;
+}
+
+TEST(VggtPredictorTest, PredictMatchesTheReferenceModel) {
+  VggtOptions options = TinyOptions();
+  options.point_head = true;
+  const VggtPredictor predictor(options);
+  EXPECT_EQ(predictor.device(), ComputeDevice::kCpu);
+  EXPECT_EQ(predictor.precision(), Precision::kFp32);
+  const auto io = SafetensorsFile::Open(Fixture("vggt_tiny.io.safetensors"));
+  const VggtPrediction p = predictor.Predict(Frames(*io, "images"));
+  EXPECT_EQ(p.num_frames, 3);
+  EXPECT_EQ(p.height, 56);
+  EXPECT_EQ(p.width, 98);
+  // README tolerances.
+  EXPECT_LT(MaxAbsDiff(p.pose_enc, Floats(*io, "pose_enc")), 1e-5);
+  EXPECT_LT(MaxAbsDiff(p.extrinsic, Floats(*io, "extrinsic")), 1e-5);
+  EXPECT_LT(MaxAbsDiff(p.intrinsic, Floats(*io, "intrinsic")), 1e-4);
+  EXPECT_LT(MaxAbsDiff(p.depth, Floats(*io, "depth")), 2e-4);
+  EXPECT_LT(MaxAbsDiff(p.depth_conf, Floats(*io, "depth_conf")), 5e-5);
+  EXPECT_LT(MaxAbsDiff(p.world_points, Floats(*io, "world_points")), 5e-4);
+  EXPECT_LT(MaxAbsDiff(p.world_points_conf, Floats(*io, "world_points_conf")),
+            5e-5);
+}
+
+TEST(VggtPredictorTest, DepthOnlyRunSkipsThePointHead) {
+  const VggtPredictor predictor(TinyOptions());
+  const auto io = SafetensorsFile::Open(Fixture("vggt_tiny.io.safetensors"));
+  const VggtPrediction p = predictor.Predict(Frames(*io, "images"));
+  EXPECT_TRUE(p.world_points.empty());
+  EXPECT_LT(MaxAbsDiff(p.depth, Floats(*io, "depth")), 2e-4);
+}
+
+TEST(VggtPredictorTest, MatchScoreOfBothFixturePairs) {
+  const VggtPredictor predictor(TinyOptions());
+  const auto io = SafetensorsFile::Open(Fixture("attn_tiny.io.safetensors"));
+  std::ifstream json_file(Fixture("attn_tiny.json"));
+  const nlohmann::json json = nlohmann::json::parse(json_file);
+  for (const std::string pair : {"identical", "unrelated"}) {
+    for (int layer : {22, 23}) {
+      const VggtPredictor::MatchResult result =
+          predictor.Match(Frames(*io, pair + ".images"), layer);
+      const double expected =
+          json["alpha_per_block"][pair][layer].get<double>();
+      EXPECT_NEAR(result.score.alpha, expected, 1e-5) << pair << " " << layer;
+      EXPECT_EQ(result.qk.num_heads, 4);
+      EXPECT_EQ(result.qk.tokens_per_frame, 33);
+      EXPECT_EQ(result.qk.patch_start, 5);
+      EXPECT_EQ(result.score.gamma.size(), 28u);
+    }
+  }
+}
+
+TEST(VggtPredictorTest, Bf16RunStaysCloseToFloat32) {
+  VggtOptions options = TinyOptions();
+  options.precision = Precision::kBf16;
+  const VggtPredictor predictor(options);
+  EXPECT_EQ(predictor.precision(), Precision::kBf16);
+  const auto io = SafetensorsFile::Open(Fixture("vggt_tiny.io.safetensors"));
+  const VggtPrediction p = predictor.Predict(Frames(*io, "images"));
+  // bfloat16 keeps 8 significant bits: about 0.4 % per rounding.
+  EXPECT_LT(MaxAbsDiff(p.pose_enc, Floats(*io, "pose_enc")), 0.05);
+  const std::vector<float> depth = Floats(*io, "depth");
+  double worst_rel = 0;
+  for (size_t i = 0; i < depth.size(); ++i) {
+    worst_rel = std::max(
+        worst_rel,
+        std::abs(static_cast<double>(p.depth[i]) - depth[i]) / depth[i]);
+  }
+  EXPECT_LT(worst_rel, 0.1);
+}
+
+TEST(VggtPredictorTest, RejectsBadInputsClearly) {
+  const VggtPredictor predictor(TinyOptions());
+  ImageBatch odd;
+  odd.num_images = 1;
+  odd.height = 50;
+  odd.width = 98;
+  odd.pixels.assign(odd.FrameSize(), 0.5f);
+  EXPECT_THROW(predictor.Predict(odd), InputError);
+  const auto io = SafetensorsFile::Open(Fixture("attn_tiny.io.safetensors"));
+  EXPECT_THROW(predictor.Match(Frames(*io, "identical.images"), 24),
+               InputError);
+  VggtOptions wrong = TinyOptions();
+  wrong.model_path = Fixture("dinov2_tiny.weights.safetensors");
+  try {
+    VggtPredictor bad(wrong);
+    ADD_FAILURE() << "loaded a DINO-only checkpoint";
+  } catch (const InputError& error) {
+    EXPECT_NE(
+        std::string(error.what()).find("missing (aggregator.camera_token"),
+        std::string::npos)
+        << error.what();
+  }
+  VggtOptions fp16 = TinyOptions();
+  fp16.precision = Precision::kFp16;
+  EXPECT_THROW(VggtPredictor{fp16}, InputError);
+}
+
+}  // namespace
+}  // namespace vggt_slam

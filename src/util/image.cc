@@ -1,0 +1,190 @@
+#include "vggt_slam/util/image.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include "vggt_slam/util/error.h"
+
+namespace vggt_slam {
+namespace {
+
+// Pillow keeps 8 bits for the result and 2 bits of headroom for filters with
+// negative lobes: 32 - 8 - 2 fractional bits.
+constexpr int kPrecisionBits = 32 - 8 - 2;
+constexpr double kCubicSupport = 2.0;
+
+double CubicKernel(double x) {
+  constexpr double a = -0.5;
+  x = std::abs(x);
+  if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0;
+  if (x < 2.0) return (((x - 5.0) * x + 8.0) * x - 4.0) * a;
+  return 0.0;
+}
+
+// Fixed-point filter taps of one output line: input indices
+// [first, first + taps.size()) with their integer weights.
+struct Taps {
+  int first = 0;
+  std::vector<int32_t> weights;
+};
+
+// One set of taps per output sample, for resampling `in_size` samples to
+// `out_size` over the full input extent.
+std::vector<Taps> ComputeTaps(int in_size, int out_size) {
+  const double scale = static_cast<double>(in_size) / out_size;
+  // Downscaling stretches the kernel so that it also low-pass filters.
+  const double filter_scale = std::max(scale, 1.0);
+  const double support = kCubicSupport * filter_scale;
+  const double inv_filter_scale = 1.0 / filter_scale;
+  std::vector<Taps> result(out_size);
+  std::vector<double> weights;
+  for (int i = 0; i < out_size; ++i) {
+    const double center = (i + 0.5) * scale;
+    // Truncation toward zero (not floor) is what Pillow does; negative values
+    // are clamped to 0 right after, so the two agree.
+    const int first = std::max(static_cast<int>(center - support + 0.5), 0);
+    const int end = std::min(static_cast<int>(center + support + 0.5), in_size);
+    weights.assign(std::max(end - first, 0), 0.0);
+    double sum = 0.0;
+    for (size_t k = 0; k < weights.size(); ++k) {
+      weights[k] = CubicKernel((k + first - center + 0.5) * inv_filter_scale);
+      sum += weights[k];
+    }
+    Taps& taps = result[i];
+    taps.first = first;
+    taps.weights.resize(weights.size());
+    for (size_t k = 0; k < weights.size(); ++k) {
+      const double w = sum != 0.0 ? weights[k] / sum : weights[k];
+      // Round half away from zero, as Pillow's normalize_coeffs_8bpc.
+      const double scaled = w * (1 << kPrecisionBits);
+      taps.weights[k] =
+          static_cast<int32_t>(scaled < 0 ? scaled - 0.5 : scaled + 0.5);
+    }
+  }
+  return result;
+}
+
+uint8_t ClampFixedPoint(int64_t sum) {
+  // An arithmetic shift, i.e. floor division, like Pillow's clip8.
+  const int64_t value = sum >> kPrecisionBits;
+  return static_cast<uint8_t>(std::clamp<int64_t>(value, 0, 255));
+}
+
+// Resamples rows [row_begin, row_end) of `in` horizontally to `width`.
+ImageU8 ResampleHorizontal(const ImageU8& in,
+                           int width,
+                           int row_begin,
+                           int row_end) {
+  const std::vector<Taps> taps = ComputeTaps(in.width, width);
+  ImageU8 out(width, row_end - row_begin, in.channels);
+  const int channels = in.channels;
+  for (int y = row_begin; y < row_end; ++y) {
+    const uint8_t* row =
+        in.pixels.data() + static_cast<size_t>(y) * in.width * channels;
+    for (int x = 0; x < width; ++x) {
+      const Taps& t = taps[x];
+      for (int c = 0; c < channels; ++c) {
+        int64_t sum = 1 << (kPrecisionBits - 1);
+        for (size_t k = 0; k < t.weights.size(); ++k) {
+          sum += static_cast<int64_t>(row[(t.first + k) * channels + c]) *
+                 t.weights[k];
+        }
+        out.at(x, y - row_begin, c) = ClampFixedPoint(sum);
+      }
+    }
+  }
+  return out;
+}
+
+// Resamples `in` vertically to `height`; `taps` index rows of `in` after
+// subtracting `row_offset`.
+ImageU8 ResampleVertical(const ImageU8& in,
+                         const std::vector<Taps>& taps,
+                         int row_offset) {
+  const int height = static_cast<int>(taps.size());
+  ImageU8 out(in.width, height, in.channels);
+  const size_t stride = static_cast<size_t>(in.width) * in.channels;
+  for (int y = 0; y < height; ++y) {
+    const Taps& t = taps[y];
+    const uint8_t* base =
+        in.pixels.data() + static_cast<size_t>(t.first - row_offset) * stride;
+    for (size_t i = 0; i < stride; ++i) {
+      int64_t sum = 1 << (kPrecisionBits - 1);
+      for (size_t k = 0; k < t.weights.size(); ++k) {
+        sum += static_cast<int64_t>(base[k * stride + i]) * t.weights[k];
+      }
+      out.pixels[static_cast<size_t>(y) * stride + i] = ClampFixedPoint(sum);
+    }
+  }
+  return out;
+}
+
+// Pillow's SHIFTFORDIV255: x / 255 for the ranges used below.
+uint32_t ShiftDiv255(uint32_t x) { return ((x >> 8) + x) >> 8; }
+
+// Pillow's integer "src over dst" for an opaque white destination.
+uint8_t CompositeOverWhite(uint8_t value, uint8_t alpha) {
+  constexpr uint32_t kBits = 7;  // Pillow's AlphaComposite precision
+  constexpr uint32_t kWhite = 255;
+  const uint32_t blend = kWhite * (255 - alpha);
+  const uint32_t out_alpha_255 = alpha * 255u + blend;
+  const uint32_t coef1 = alpha * 255u * 255u * (1u << kBits) / out_alpha_255;
+  const uint32_t coef2 = 255u * (1u << kBits) - coef1;
+  const uint32_t mixed = value * coef1 + kWhite * coef2;
+  return static_cast<uint8_t>(ShiftDiv255(mixed + (0x80u << kBits)) >> kBits);
+}
+
+}  // namespace
+
+ImageU8::ImageU8(int width_px, int height_px, int num_channels, uint8_t fill)
+    : width(width_px),
+      height(height_px),
+      channels(num_channels),
+      pixels(static_cast<size_t>(width_px) * height_px * num_channels, fill) {}
+
+ImageU8 ResizeBicubicPillow(const ImageU8& image, int width, int height) {
+  if (image.empty() || image.width <= 0 || image.height <= 0) {
+    VGGT_SLAM_THROW_INPUT("cannot resize an empty image");
+  }
+  if (width <= 0 || height <= 0) {
+    VGGT_SLAM_THROW_INPUT("cannot resize an image to " << width << "x" << height
+                                                       << " pixels");
+  }
+  const bool need_horizontal = width != image.width;
+  const bool need_vertical = height != image.height;
+  if (!need_horizontal && !need_vertical) return image;
+  const std::vector<Taps> vertical_taps = ComputeTaps(image.height, height);
+  if (!need_horizontal) return ResampleVertical(image, vertical_taps, 0);
+  // Only the rows the vertical pass reads need the horizontal pass.
+  const int row_begin = vertical_taps.front().first;
+  const int row_end = vertical_taps.back().first +
+                      static_cast<int>(vertical_taps.back().weights.size());
+  ImageU8 horizontal = ResampleHorizontal(image, width, row_begin, row_end);
+  if (!need_vertical) return horizontal;
+  return ResampleVertical(horizontal, vertical_taps, row_begin);
+}
+
+ImageU8 ToRgbOnWhite(const ImageU8& image) {
+  if (image.channels == 3) return image;
+  if (image.channels < 1 || image.channels > 4) {
+    VGGT_SLAM_THROW_INPUT("cannot convert an image with " << image.channels
+                                                          << " channels to "
+                                                             "RGB");
+  }
+  ImageU8 rgb(image.width, image.height, 3);
+  const size_t num_pixels = static_cast<size_t>(image.width) * image.height;
+  for (size_t i = 0; i < num_pixels; ++i) {
+    const uint8_t* in = image.pixels.data() + i * image.channels;
+    uint8_t* out = rgb.pixels.data() + i * 3;
+    if (image.channels == 4) {
+      for (int c = 0; c < 3; ++c) {
+        out[c] = in[3] == 0 ? 255 : CompositeOverWhite(in[c], in[3]);
+      }
+    } else {
+      out[0] = out[1] = out[2] = in[0];
+    }
+  }
+  return rgb;
+}
+
+}  // namespace vggt_slam
