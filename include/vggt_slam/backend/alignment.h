@@ -55,8 +55,12 @@ struct AlignmentOptions {
   // sim3 / sl4-points: at most this many point pairs (an even pixel stride),
   // which bounds the cost of full-resolution frames.
   int max_points = 20000;
-  // sl4-points: RANSAC iterations over minimal 5-point DLT samples.
+  // sl4-points: at most this many RANSAC iterations over minimal 5-point
+  // DLT samples (fewer when ransac_confidence is reached).
   int ransac_iterations = 500;
+  // sl4-points: stop once an all-inlier sample has been drawn with this
+  // probability (the usual adaptive RANSAC bound).
+  double ransac_confidence = 0.999;
   // sl4-points: inlier distance as a fraction of the median distance of the
   // previous copy's points from its camera (the submap scale is arbitrary).
   double ransac_inlier_fraction = 0.02;
@@ -99,6 +103,11 @@ struct OverlapAlignment {
   bool degenerate = false;  // sl4-points found the points planar
   std::string note;         // fallbacks taken, degeneracy; empty when none
 };
+
+// Throws InputError naming `context` when K is not finite, singular
+// (smallest over largest singular value below 1e-12) or has K33 == 0.
+void CheckIntrinsics(const Eigen::Matrix3d& intrinsics,
+                     const std::string& context);
 
 // Relative scale of §4: the median over the chosen pixels of
 // ||X_p(u,v)|| / ||K_p^-1 K_c X_c(u,v)||, with the fallbacks of §4. Pixels

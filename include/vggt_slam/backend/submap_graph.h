@@ -104,6 +104,9 @@ struct GraphNode {
   int frame_index = -1;  // index within its submap
   int keyframe_index = -1;
   bool in_loop_closure_submap = false;
+  // Frame 0 of a regular submap after the first: the second copy of the
+  // previous submap's last keyframe.
+  bool is_overlap_copy = false;
   double timestamp_s = 0.0;
   std::string image_name;
   Eigen::Matrix3d intrinsics = Eigen::Matrix3d::Identity();  // K_i
@@ -157,6 +160,9 @@ class SubmapGraph {
   SubmapGraph(const SubmapGraph&) = delete;
   SubmapGraph& operator=(const SubmapGraph&) = delete;
 
+  // Submap indices are the predictions' submap_index (the running count of
+  // Add calls when that is negative) and must be unique.
+  //
   // Adds a regular submap: nodes for its frames, intra edges, the inter edge
   // from the previous regular submap's last node to its frame 0 (which must
   // be the same keyframe when keyframe indices are set), then solves. The

@@ -1,0 +1,170 @@
+#include "sl4_factor.h"
+
+#include <Eigen/LU>
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include "vggt_slam/util/error.h"
+
+namespace vggt_slam {
+namespace {
+
+using Matrix16d = Eigen::Matrix<double, 16, 16, Eigen::RowMajor>;
+using Vector16d = Eigen::Matrix<double, 16, 1>;
+
+// The 16x16 matrix of X -> left X right on row-major vectors:
+// rowmajor_vec(L X R) = kron(L, R^T) rowmajor_vec(X).
+Matrix16d SandwichMatrix(const Eigen::Matrix4d& left,
+                         const Eigen::Matrix4d& right) {
+  Matrix16d result;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < 4; ++j) {
+      result.block<4, 4>(4 * i, 4 * j) = left(i, j) * right.transpose();
+    }
+  }
+  return result;
+}
+
+// Frechet derivative of the principal matrix logarithm at `matrix`, as the
+// 16x16 map of row-major directions: log([[M, E], [0, M]]) has
+// L_log(M, E) in its upper-right block (Higham, Functions of Matrices,
+// Thm. 3.6), exact up to round-off.
+Matrix16d LogDerivative(const Eigen::Matrix4d& matrix) {
+  Matrix16d derivative;
+  Eigen::Matrix<double, 8, 8> block = Eigen::Matrix<double, 8, 8>::Zero();
+  block.topLeftCorner<4, 4>() = matrix;
+  block.bottomRightCorner<4, 4>() = matrix;
+  for (int j = 0; j < 16; ++j) {
+    block.topRightCorner<4, 4>().setZero();
+    block(j / 4, 4 + j % 4) = 1.0;
+    const Eigen::Matrix<double, 8, 8> logarithm = block.log();
+    const Matrix4dRowMajor upper_right = logarithm.topRightCorner<4, 4>();
+    derivative.col(j) = Eigen::Map<const Vector16d>(upper_right.data());
+  }
+  return derivative;
+}
+
+}  // namespace
+
+bool Sl4Manifold::Plus(const double* x,
+                       const double* delta,
+                       double* x_plus_delta) const {
+  const Eigen::Matrix4d h = Eigen::Map<const Matrix4dRowMajor>(x);
+  Eigen::Map<Matrix4dRowMajor> result(x_plus_delta);
+  result = Sl4Retract(h, Eigen::Map<const Vector15d>(delta), basis_);
+  return true;
+}
+
+bool Sl4Manifold::PlusJacobian(const double* x, double* jacobian) const {
+  // d/d xi [x (I + xi^) / det(I + xi^)^(1/4)] at 0 = x G_k (G_k traceless),
+  // so column k is kron(x, I) rowmajor_vec(G_k).
+  const Eigen::Map<const Matrix4dRowMajor> h(x);
+  const Eigen::Matrix<double, 16, 15>& hat = Sl4HatMatrix(basis_);
+  Eigen::Map<Eigen::Matrix<double, 16, 15, Eigen::RowMajor>> result(jacobian);
+  for (int r = 0; r < 4; ++r) {
+    for (int c = 0; c < 4; ++c) {
+      result.row(4 * r + c) = h(r, 0) * hat.row(c) + h(r, 1) * hat.row(4 + c) +
+                              h(r, 2) * hat.row(8 + c) +
+                              h(r, 3) * hat.row(12 + c);
+    }
+  }
+  return true;
+}
+
+bool Sl4Manifold::RightMultiplyByPlusJacobian(const double* x,
+                                              int num_rows,
+                                              const double* ambient_matrix,
+                                              double* tangent_matrix) const {
+  Eigen::Matrix<double, 16, 15, Eigen::RowMajor> plus_jacobian;
+  PlusJacobian(x, plus_jacobian.data());
+  using RowMajorX16 =
+      Eigen::Matrix<double, Eigen::Dynamic, 16, Eigen::RowMajor>;
+  using RowMajorX15 =
+      Eigen::Matrix<double, Eigen::Dynamic, 15, Eigen::RowMajor>;
+  Eigen::Map<RowMajorX15>(tangent_matrix, num_rows, 15) =
+      Eigen::Map<const RowMajorX16>(ambient_matrix, num_rows, 16) *
+      plus_jacobian;
+  return true;
+}
+
+bool Sl4Manifold::Minus(const double* y,
+                        const double* x,
+                        double* y_minus_x) const {
+  try {
+    Eigen::Map<Vector15d> result(y_minus_x);
+    result = Sl4LocalCoordinates(Eigen::Map<const Matrix4dRowMajor>(x),
+                                 Eigen::Map<const Matrix4dRowMajor>(y),
+                                 basis_);
+  } catch (const InputError&) {
+    return false;
+  }
+  return true;
+}
+
+bool Sl4Manifold::MinusJacobian(const double* x, double* jacobian) const {
+  // Minus(y, x) = Vee(4 M / tr M - I), M = x^-1 y. At y = x, M = I and
+  // dM = x^-1 dy, so d(4 M / tr M) = dM - tr(dM) I / 4.
+  const Eigen::Matrix4d h_inverse =
+      Eigen::Map<const Matrix4dRowMajor>(x).inverse();
+  Matrix16d d_m = SandwichMatrix(h_inverse, Eigen::Matrix4d::Identity());
+  const Eigen::Matrix<double, 1, 16> trace_row =
+      d_m.row(0) + d_m.row(5) + d_m.row(10) + d_m.row(15);
+  for (int d = 0; d < 4; ++d) d_m.row(5 * d) -= 0.25 * trace_row;
+  Eigen::Map<Eigen::Matrix<double, 15, 16, Eigen::RowMajor>> result(jacobian);
+  result = Sl4VeeMatrix(basis_) * d_m;
+  return true;
+}
+
+Sl4BetweenCost::Sl4BetweenCost(const Eigen::Matrix4d& a_from_b_measured,
+                               double sigma,
+                               Sl4Basis basis,
+                               BetweenChart chart)
+    : measured_inverse_(a_from_b_measured.inverse()),
+      inverse_sigma_(1.0 / sigma),
+      basis_(basis),
+      chart_(chart) {}
+
+bool Sl4BetweenCost::Evaluate(double const* const* parameters,
+                              double* residuals,
+                              double** jacobians) const {
+  const Eigen::Matrix4d h_a = Eigen::Map<const Matrix4dRowMajor>(parameters[0]);
+  const Eigen::Matrix4d h_b = Eigen::Map<const Matrix4dRowMajor>(parameters[1]);
+  const Eigen::Matrix4d h_a_inverse = h_a.inverse();
+  const Eigen::Matrix4d left = measured_inverse_ * h_a_inverse;  // Z^-1 H_a^-1
+  const Eigen::Matrix4d relative = left * h_b;  // Z^-1 H_a^-1 H_b
+  const Eigen::Matrix<double, 15, 16>& vee = Sl4VeeMatrix(basis_);
+  Eigen::Map<Vector15d> residual(residuals);
+
+  // de = vee_chart * rowmajor_vec(d relative).
+  Eigen::Matrix<double, 15, 16, Eigen::RowMajor> vee_chart;
+  if (chart_ == BetweenChart::kFirstOrder) {
+    residual = Sl4Vee(relative - Eigen::Matrix4d::Identity(), basis_);
+    vee_chart = vee;
+  } else {
+    try {
+      residual = Sl4Log(relative, basis_, "between factor");
+    } catch (const InputError&) {
+      return false;  // no principal logarithm: Ceres rejects the step
+    }
+    if (jacobians != nullptr) vee_chart = vee * LogDerivative(relative);
+  }
+  residual *= inverse_sigma_;
+  if (jacobians == nullptr) return true;
+
+  // d relative = -left dH_a H_a^-1 H_b (from d(H^-1) = -H^-1 dH H^-1) and
+  // d relative = left dH_b.
+  using JacobianMap =
+      Eigen::Map<Eigen::Matrix<double, 15, 16, Eigen::RowMajor>>;
+  if (jacobians[0] != nullptr) {
+    JacobianMap jacobian_a(jacobians[0]);
+    jacobian_a =
+        -inverse_sigma_ * vee_chart * SandwichMatrix(left, h_a_inverse * h_b);
+  }
+  if (jacobians[1] != nullptr) {
+    JacobianMap jacobian_b(jacobians[1]);
+    jacobian_b = inverse_sigma_ * vee_chart *
+                 SandwichMatrix(left, Eigen::Matrix4d::Identity());
+  }
+  return true;
+}
+
+}  // namespace vggt_slam

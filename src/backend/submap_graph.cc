@@ -1,0 +1,592 @@
+#include "vggt_slam/backend/submap_graph.h"
+
+#include <ceres/autodiff_cost_function.h>
+#include <ceres/iteration_callback.h>
+#include <ceres/problem.h>
+#include <ceres/solver.h>
+
+#include <deque>
+#include <map>
+#include <sstream>
+#include <unordered_map>
+
+#include "sl4_factor.h"
+#include "vggt_slam/util/error.h"
+#include "vggt_slam/util/timer.h"
+
+namespace vggt_slam {
+namespace {
+
+// GTSAM's absoluteErrorTol: Ceres only has the relative test built in.
+class AbsoluteDecreaseCallback final : public ceres::IterationCallback {
+ public:
+  explicit AbsoluteDecreaseCallback(double tolerance) : tolerance_(tolerance) {}
+  ceres::CallbackReturnType operator()(
+      const ceres::IterationSummary& summary) override {
+    if (summary.iteration > 0 && summary.step_is_successful &&
+        summary.cost_change < tolerance_) {
+      return ceres::SOLVER_TERMINATE_SUCCESSFULLY;
+    }
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  double tolerance_;
+};
+
+std::string FrameContext(int submap_index,
+                         int frame_index,
+                         const FramePrediction& frame) {
+  std::ostringstream stream;
+  stream << "submap " << submap_index << ", frame " << frame_index;
+  if (frame.keyframe_index >= 0) {
+    stream << " (keyframe " << frame.keyframe_index << ")";
+  }
+  return stream.str();
+}
+
+void CheckFrame(int submap_index,
+                int frame_index,
+                const FramePrediction& frame) {
+  const std::string context = FrameContext(submap_index, frame_index, frame);
+  CheckIntrinsics(frame.intrinsics, context);
+  const Eigen::Matrix4d cam_from_world = frame.cam_from_world.matrix();
+  const Eigen::Matrix3d rotation = cam_from_world.topLeftCorner<3, 3>();
+  if (!cam_from_world.allFinite() ||
+      (rotation.transpose() * rotation - Eigen::Matrix3d::Identity()).norm() >
+          1e-6 ||
+      rotation.determinant() <= 0.0 ||
+      !cam_from_world.row(3).isApprox(Eigen::RowVector4d(0, 0, 0, 1))) {
+    VGGT_SLAM_THROW_INPUT(context << ": cam_from_world is not a finite rigid "
+                                     "transform (rotation must be orthonormal "
+                                     "with det +1)");
+  }
+  if (frame.depth.rows() != frame.confidence.rows() ||
+      frame.depth.cols() != frame.confidence.cols()) {
+    VGGT_SLAM_THROW_INPUT(
+        context << ": depth " << frame.depth.cols() << "x" << frame.depth.rows()
+                << " and confidence " << frame.confidence.cols() << "x"
+                << frame.confidence.rows() << " must have the same size");
+  }
+}
+
+bool Fail(std::string* why, const std::string& message) {
+  if (why != nullptr) *why = message;
+  return false;
+}
+
+}  // namespace
+
+const char* BetweenChartName(BetweenChart chart) {
+  switch (chart) {
+    case BetweenChart::kFirstOrder:
+      return "first-order";
+    case BetweenChart::kLog:
+      return "log";
+  }
+  return "unknown";
+}
+
+const char* EdgeKindName(EdgeKind kind) {
+  switch (kind) {
+    case EdgeKind::kIntra:
+      return "intra";
+    case EdgeKind::kInter:
+      return "inter";
+    case EdgeKind::kLoop:
+      return "loop";
+  }
+  return "unknown";
+}
+
+bool SolverOptions::Check(std::string* why) const {
+  if (max_iterations < 1) return Fail(why, "max_iterations must be >= 1");
+  if (!(relative_function_tolerance >= 0.0)) {
+    return Fail(why, "relative_function_tolerance must be >= 0");
+  }
+  if (!(absolute_function_tolerance >= 0.0)) {
+    return Fail(why, "absolute_function_tolerance must be >= 0");
+  }
+  if (!(initial_lambda > 0.0)) return Fail(why, "initial_lambda must be > 0");
+  if (!(skip_cost_tolerance >= 0.0)) {
+    return Fail(why, "skip_cost_tolerance must be >= 0");
+  }
+  if (num_threads < 1) return Fail(why, "num_threads must be >= 1");
+  return true;
+}
+
+bool BackendOptions::Check(std::string* why) const {
+  if (!alignment.Check(why) || !solver.Check(why)) return false;
+  if (!(sigma > 0.0) || !std::isfinite(sigma)) {
+    return Fail(why, "sigma must be a positive finite number");
+  }
+  if (!(conf_threshold_percent >= 0.0 && conf_threshold_percent <= 100.0)) {
+    return Fail(why, "conf_threshold_percent must be in [0, 100]");
+  }
+  if (jacobians == JacobianMode::kAutoDiff && chart == BetweenChart::kLog) {
+    return Fail(why,
+                "automatic differentiation supports the first-order chart "
+                "only (the matrix logarithm has no Jet version)");
+  }
+  return true;
+}
+
+struct SubmapGraph::Impl {
+  explicit Impl(const BackendOptions& graph_options)
+      : options(graph_options), manifold(graph_options.basis) {
+    ceres::Problem::Options problem_options;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    problem = std::make_unique<ceres::Problem>(problem_options);
+  }
+
+  // The overlap copy that the next regular submap connects to.
+  struct PreviousFrame {
+    FramePrediction frame;
+    int node_id = -1;
+  };
+
+  BackendOptions options;
+  Sl4Manifold manifold;  // shared by all nodes; outlives the problem
+  std::unique_ptr<ceres::Problem> problem;
+  std::deque<Matrix4dRowMajor> values;  // deque: stable block addresses
+  std::vector<GraphNode> nodes;
+  std::vector<GraphEdge> edges;
+  std::vector<const ceres::CostFunction*> costs;
+  std::map<int, std::vector<int>> submap_nodes;
+  std::unordered_map<int, std::vector<int>> keyframe_nodes;
+  std::unique_ptr<PreviousFrame> previous;
+  int num_submaps = 0;
+
+  int ResolveSubmapIndex(const SubmapPrediction& submap) const {
+    const int index =
+        submap.submap_index >= 0 ? submap.submap_index : num_submaps;
+    if (submap_nodes.count(index) != 0) {
+      VGGT_SLAM_THROW_INPUT("submap " << index
+                                      << " was already added; submap indices "
+                                         "must be unique");
+    }
+    return index;
+  }
+
+  int AddNode(int submap_index,
+              int frame_index,
+              const FramePrediction& frame,
+              bool in_loop_closure_submap,
+              float confidence_threshold,
+              const Eigen::Matrix4d& world_from_node) {
+    GraphNode node;
+    node.id = static_cast<int>(nodes.size());
+    node.submap_index = submap_index;
+    node.frame_index = frame_index;
+    node.keyframe_index = frame.keyframe_index;
+    node.in_loop_closure_submap = in_loop_closure_submap;
+    node.is_overlap_copy =
+        !in_loop_closure_submap && frame_index == 0 && !nodes.empty();
+    node.timestamp_s = frame.timestamp_s;
+    node.image_name = frame.image_name;
+    node.intrinsics = frame.intrinsics;
+    node.confidence_threshold = confidence_threshold;
+    values.push_back(world_from_node);
+    double* block = values.back().data();
+    problem->AddParameterBlock(block, 16, &manifold);
+    if (node.id == 0) problem->SetParameterBlockConstant(block);
+    submap_nodes[submap_index].push_back(node.id);
+    if (!in_loop_closure_submap && frame.keyframe_index >= 0) {
+      keyframe_nodes[frame.keyframe_index].push_back(node.id);
+    }
+    nodes.push_back(std::move(node));
+    return nodes.back().id;
+  }
+
+  // Adds the factor and returns its cost at the current values.
+  double AddEdge(int from,
+                 int to,
+                 EdgeKind kind,
+                 const Eigen::Matrix4d& measurement,
+                 const OverlapAlignment& alignment,
+                 SubmapUpdate* update) {
+    GraphEdge edge;
+    edge.id = static_cast<int>(edges.size());
+    edge.from_node = from;
+    edge.to_node = to;
+    edge.kind = kind;
+    edge.measurement = measurement;
+    edge.alignment = alignment;
+    ceres::CostFunction* cost = nullptr;
+    if (options.jacobians == JacobianMode::kAutoDiff) {
+      cost = new ceres::AutoDiffCostFunction<Sl4BetweenFunctor, 15, 16, 16>(
+          new Sl4BetweenFunctor(measurement, options.sigma, options.basis));
+    } else {
+      cost = new Sl4BetweenCost(
+          measurement, options.sigma, options.basis, options.chart);
+    }
+    double* from_block = values[static_cast<size_t>(from)].data();
+    double* to_block = values[static_cast<size_t>(to)].data();
+    problem->AddResidualBlock(cost, nullptr, from_block, to_block);
+    costs.push_back(cost);
+    update->new_edges.push_back(edge.id);
+    edges.push_back(std::move(edge));
+    const double* parameters[2] = {from_block, to_block};
+    Vector15d residual;
+    VGGT_SLAM_CHECK(cost->Evaluate(parameters, residual.data(), nullptr),
+                    "between factor of edge "
+                        << edges.back().id << " failed at its initial value");
+    return 0.5 * residual.squaredNorm();
+  }
+
+  Eigen::Matrix4d Value(int node_id) const {
+    return values[static_cast<size_t>(node_id)];
+  }
+
+  AlignmentOptions EdgeAlignmentOptions() const {
+    AlignmentOptions alignment = options.alignment;
+    // A distinct, reproducible RANSAC stream per edge.
+    alignment.seed = options.alignment.seed + edges.size();
+    return alignment;
+  }
+
+  SolveSummary Solve() {
+    SolveSummary result;
+    Timer timer;
+    if (problem->NumResidualBlocks() == 0) {
+      result.termination = "skipped: no factors";
+      return result;
+    }
+    ceres::Solver::Options solver_options;
+    solver_options.minimizer_type = ceres::TRUST_REGION;
+    solver_options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
+    solver_options.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+    solver_options.sparse_linear_algebra_library_type =
+        ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE)
+            ? ceres::SUITE_SPARSE
+            : ceres::EIGEN_SPARSE;
+    solver_options.max_num_iterations = options.solver.max_iterations;
+    solver_options.function_tolerance =
+        options.solver.relative_function_tolerance;
+    solver_options.initial_trust_region_radius =
+        1.0 / options.solver.initial_lambda;
+    solver_options.num_threads = options.solver.num_threads;
+    solver_options.logging_type = ceres::SILENT;
+    AbsoluteDecreaseCallback absolute_decrease(
+        options.solver.absolute_function_tolerance);
+    solver_options.callbacks.push_back(&absolute_decrease);
+    ceres::Solver::Summary summary;
+    ceres::Solve(solver_options, problem.get(), &summary);
+    result.solved = true;
+    result.converged = summary.termination_type == ceres::CONVERGENCE ||
+                       summary.termination_type == ceres::USER_SUCCESS;
+    result.iterations =
+        summary.num_successful_steps + summary.num_unsuccessful_steps;
+    result.initial_cost = summary.initial_cost;
+    result.final_cost = summary.final_cost;
+    result.termination =
+        std::string(ceres::TerminationTypeToString(summary.termination_type)) +
+        ": " + summary.message;
+    result.time_s = timer.ElapsedSeconds();
+    return result;
+  }
+
+  // Solves unless the new factors are already satisfied: they then hang off
+  // the graph as a tree branch and leave the optimum where it was.
+  SolveSummary SolveIfNeeded(double new_cost) {
+    if (new_cost <= options.solver.skip_cost_tolerance) {
+      SolveSummary skipped;
+      skipped.converged = true;
+      skipped.initial_cost = new_cost;
+      skipped.final_cost = new_cost;
+      skipped.termination = "skipped: the new factors are satisfied";
+      return skipped;
+    }
+    return Solve();
+  }
+};
+
+SubmapGraph::SubmapGraph(const BackendOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) {
+    VGGT_SLAM_THROW_INPUT("back-end options: " << why);
+  }
+  impl_ = std::make_unique<Impl>(options);
+}
+
+SubmapGraph::~SubmapGraph() = default;
+SubmapGraph::SubmapGraph(SubmapGraph&&) noexcept = default;
+SubmapGraph& SubmapGraph::operator=(SubmapGraph&&) noexcept = default;
+
+SubmapUpdate SubmapGraph::AddSubmap(const SubmapPrediction& submap) {
+  Impl& impl = *impl_;
+  Timer total;
+  const int submap_index = impl.ResolveSubmapIndex(submap);
+  if (submap.is_loop_closure) {
+    VGGT_SLAM_THROW_INPUT("submap " << submap_index
+                                    << " is a loop-closure submap; add it "
+                                       "with AddLoopClosureSubmap");
+  }
+  const bool first = impl.previous == nullptr;
+  const size_t min_frames = first ? 1 : 2;
+  if (submap.frames.size() < min_frames) {
+    VGGT_SLAM_THROW_INPUT("submap " << submap_index << " has "
+                                    << submap.frames.size() << " frames; "
+                                    << (first ? "the first submap needs at "
+                                                "least 1"
+                                              : "a later submap needs the "
+                                                "overlap frame and at least "
+                                                "one new frame"));
+  }
+  for (size_t f = 0; f < submap.frames.size(); ++f) {
+    CheckFrame(submap_index, static_cast<int>(f), submap.frames[f]);
+  }
+  if (!first) {
+    const int expected = impl.previous->frame.keyframe_index;
+    const int actual = submap.frames[0].keyframe_index;
+    if (expected >= 0 && actual >= 0 && expected != actual) {
+      VGGT_SLAM_THROW_INPUT(
+          "submap " << submap_index << ", frame 0 is keyframe " << actual
+                    << " but must be the overlap frame, "
+                       "keyframe "
+                    << expected << " (the previous submap's last)");
+    }
+  }
+
+  SubmapUpdate update;
+  update.submap_index = submap_index;
+  Timer alignment_timer;
+  const float threshold =
+      ConfidenceThreshold(submap, impl.options.conf_threshold_percent);
+  OverlapAlignment overlap;
+  if (!first) {
+    const GraphNode& previous_node = impl.nodes[impl.previous->node_id];
+    OverlapView previous_view{&impl.previous->frame,
+                              previous_node.confidence_threshold,
+                              previous_node.submap_index,
+                              previous_node.frame_index};
+    OverlapView current_view{&submap.frames[0], threshold, submap_index, 0};
+    overlap =
+        AlignOverlap(previous_view, current_view, impl.EdgeAlignmentOptions());
+  }
+  update.alignment_time_s = alignment_timer.ElapsedSeconds();
+
+  double new_cost = 0.0;
+  for (size_t f = 0; f < submap.frames.size(); ++f) {
+    const FramePrediction& frame = submap.frames[f];
+    const int frame_index = static_cast<int>(f);
+    if (f == 0) {
+      const Eigen::Matrix4d world_from_node =
+          first ? Eigen::Matrix4d::Identity()
+                : Eigen::Matrix4d(impl.Value(impl.previous->node_id) *
+                                  overlap.previous_from_current);
+      const int node = impl.AddNode(
+          submap_index, frame_index, frame, false, threshold, world_from_node);
+      update.new_nodes.push_back(node);
+      if (!first) {
+        new_cost += impl.AddEdge(impl.previous->node_id,
+                                 node,
+                                 EdgeKind::kInter,
+                                 overlap.previous_from_current,
+                                 overlap,
+                                 &update);
+      }
+      continue;
+    }
+    // Z = E_{i-1} E_i^-1 = cam_{i-1}_from_cam_i.
+    const Eigen::Matrix4d measurement = NormalizeSl4(
+        (submap.frames[f - 1].cam_from_world * frame.cam_from_world.inverse())
+            .matrix(),
+        FrameContext(submap_index, frame_index, frame));
+    const int previous_node = update.new_nodes.back();
+    const int node = impl.AddNode(submap_index,
+                                  frame_index,
+                                  frame,
+                                  false,
+                                  threshold,
+                                  impl.Value(previous_node) * measurement);
+    update.new_nodes.push_back(node);
+    new_cost += impl.AddEdge(previous_node,
+                             node,
+                             EdgeKind::kIntra,
+                             measurement,
+                             OverlapAlignment(),
+                             &update);
+  }
+  if (impl.previous == nullptr) {
+    impl.previous = std::make_unique<Impl::PreviousFrame>();
+  }
+  impl.previous->frame = submap.frames.back();
+  impl.previous->frame.rgb.clear();  // only geometry is needed for the edge
+  impl.previous->node_id = update.new_nodes.back();
+  ++impl.num_submaps;
+
+  update.solve = impl.SolveIfNeeded(new_cost);
+  update.total_time_s = total.ElapsedSeconds();
+  return update;
+}
+
+SubmapUpdate SubmapGraph::AddLoopClosureSubmap(
+    const SubmapPrediction& loop_submap,
+    const LoopLink& query,
+    const LoopLink& retrieved) {
+  Impl& impl = *impl_;
+  Timer total;
+  const int submap_index = impl.ResolveSubmapIndex(loop_submap);
+  if (loop_submap.frames.size() != 2) {
+    VGGT_SLAM_THROW_INPUT("loop-closure submap "
+                          << submap_index << " has "
+                          << loop_submap.frames.size()
+                          << " frames; expected 2 [query, retrieved]");
+  }
+  const LoopLink* links[2] = {&query, &retrieved};
+  for (int f = 0; f < 2; ++f) {
+    const FramePrediction& frame = loop_submap.frames[static_cast<size_t>(f)];
+    CheckFrame(submap_index, f, frame);
+    const LoopLink& link = *links[f];
+    const char* role = f == 0 ? "query" : "retrieved";
+    if (link.node_id < 0 || link.node_id >= num_nodes() ||
+        link.frame == nullptr) {
+      VGGT_SLAM_THROW_INPUT("loop-closure submap "
+                            << submap_index << ": " << role << " node "
+                            << link.node_id << " is not a node of the graph ("
+                            << num_nodes()
+                            << " nodes) or has no frame prediction");
+    }
+    const GraphNode& node = impl.nodes[static_cast<size_t>(link.node_id)];
+    if (node.in_loop_closure_submap) {
+      VGGT_SLAM_THROW_INPUT("loop-closure submap "
+                            << submap_index << ": " << role << " node "
+                            << link.node_id
+                            << " belongs to a loop-closure submap; link to "
+                               "nodes of regular submaps");
+    }
+    const int expected = node.keyframe_index;
+    if (expected >= 0 &&
+        ((frame.keyframe_index >= 0 && frame.keyframe_index != expected) ||
+         (link.frame->keyframe_index >= 0 &&
+          link.frame->keyframe_index != expected))) {
+      VGGT_SLAM_THROW_INPUT(
+          "loop-closure submap "
+          << submap_index << ", frame " << f << ": " << role << " node "
+          << link.node_id << " is keyframe " << expected
+          << " but the frames given are keyframes " << frame.keyframe_index
+          << " (LC frame) and " << link.frame->keyframe_index << " (link)");
+    }
+  }
+
+  SubmapUpdate update;
+  update.submap_index = submap_index;
+  Timer alignment_timer;
+  const float threshold =
+      ConfidenceThreshold(loop_submap, impl.options.conf_threshold_percent);
+  const GraphNode& query_node = impl.nodes[static_cast<size_t>(query.node_id)];
+  const GraphNode& retrieved_node =
+      impl.nodes[static_cast<size_t>(retrieved.node_id)];
+  // Edge query -> LC frame 0: the query node's copy plays "previous".
+  const OverlapAlignment query_edge = AlignOverlap(
+      OverlapView{query.frame,
+                  query_node.confidence_threshold,
+                  query_node.submap_index,
+                  query_node.frame_index},
+      OverlapView{&loop_submap.frames[0], threshold, submap_index, 0},
+      impl.EdgeAlignmentOptions());
+  // Edge LC frame 1 -> retrieved: LC frame 1 plays "previous".
+  AlignmentOptions retrieved_options = impl.EdgeAlignmentOptions();
+  ++retrieved_options.seed;
+  const OverlapAlignment retrieved_edge = AlignOverlap(
+      OverlapView{&loop_submap.frames[1], threshold, submap_index, 1},
+      OverlapView{retrieved.frame,
+                  retrieved_node.confidence_threshold,
+                  retrieved_node.submap_index,
+                  retrieved_node.frame_index},
+      retrieved_options);
+  update.alignment_time_s = alignment_timer.ElapsedSeconds();
+
+  const Eigen::Matrix4d intra =
+      NormalizeSl4((loop_submap.frames[0].cam_from_world *
+                    loop_submap.frames[1].cam_from_world.inverse())
+                       .matrix(),
+                   FrameContext(submap_index, 1, loop_submap.frames[1]));
+  const Eigen::Matrix4d world_from_lc0 =
+      impl.Value(query.node_id) * query_edge.previous_from_current;
+  const int lc0 = impl.AddNode(
+      submap_index, 0, loop_submap.frames[0], true, threshold, world_from_lc0);
+  const int lc1 = impl.AddNode(submap_index,
+                               1,
+                               loop_submap.frames[1],
+                               true,
+                               threshold,
+                               world_from_lc0 * intra);
+  update.new_nodes = {lc0, lc1};
+  double new_cost = impl.AddEdge(query.node_id,
+                                 lc0,
+                                 EdgeKind::kLoop,
+                                 query_edge.previous_from_current,
+                                 query_edge,
+                                 &update);
+  new_cost += impl.AddEdge(
+      lc0, lc1, EdgeKind::kIntra, intra, OverlapAlignment(), &update);
+  new_cost += impl.AddEdge(lc1,
+                           retrieved.node_id,
+                           EdgeKind::kLoop,
+                           retrieved_edge.previous_from_current,
+                           retrieved_edge,
+                           &update);
+  ++impl.num_submaps;
+  update.solve = impl.SolveIfNeeded(new_cost);
+  update.total_time_s = total.ElapsedSeconds();
+  return update;
+}
+
+SolveSummary SubmapGraph::Optimize() { return impl_->Solve(); }
+
+int SubmapGraph::num_nodes() const {
+  return static_cast<int>(impl_->nodes.size());
+}
+
+int SubmapGraph::num_edges() const {
+  return static_cast<int>(impl_->edges.size());
+}
+
+int SubmapGraph::num_submaps() const { return impl_->num_submaps; }
+
+const GraphNode& SubmapGraph::node(int id) const {
+  VGGT_SLAM_CHECK(id >= 0 && id < num_nodes(),
+                  "node " << id << " out of range");
+  return impl_->nodes[static_cast<size_t>(id)];
+}
+
+const GraphEdge& SubmapGraph::edge(int id) const {
+  VGGT_SLAM_CHECK(id >= 0 && id < num_edges(),
+                  "edge " << id << " out of range");
+  return impl_->edges[static_cast<size_t>(id)];
+}
+
+int SubmapGraph::NodeOf(int submap_index, int frame_index) const {
+  const auto found = impl_->submap_nodes.find(submap_index);
+  if (found == impl_->submap_nodes.end() || frame_index < 0 ||
+      frame_index >= static_cast<int>(found->second.size())) {
+    VGGT_SLAM_THROW_INPUT("no node for frame " << frame_index << " of submap "
+                                               << submap_index);
+  }
+  return found->second[static_cast<size_t>(frame_index)];
+}
+
+std::vector<int> SubmapGraph::NodesOfKeyframe(int keyframe_index) const {
+  const auto found = impl_->keyframe_nodes.find(keyframe_index);
+  return found == impl_->keyframe_nodes.end() ? std::vector<int>()
+                                              : found->second;
+}
+
+Eigen::Matrix4d SubmapGraph::WorldFromNode(int id) const {
+  node(id);  // range check
+  return impl_->Value(id);
+}
+
+double SubmapGraph::TotalCost() const {
+  double cost = 0.0;
+  impl_->problem->Evaluate(
+      ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  return cost;
+}
+
+const BackendOptions& SubmapGraph::options() const { return impl_->options; }
+
+}  // namespace vggt_slam
