@@ -11,3 +11,4 @@ function(vggt_slam_add_benchmark name)
 endfunction()
 
 # One line per benchmark below.
+vggt_slam_add_benchmark(retrieval_benchmark SOURCES retrieval_benchmark.cc DEPS vggt_slam::frontend)

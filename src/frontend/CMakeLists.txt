@@ -1,8 +1,9 @@
 # Module frontend: see docs/architecture.md.
 vggt_slam_add_library(frontend
-  SOURCES submap.cc keyframes.cc
+  SOURCES submap.cc keyframes.cc retrieval.cc
   PUBLIC_DEPS vggt_slam::geometry Eigen3::Eigen opencv_core
-  PRIVATE_DEPS opencv_imgproc opencv_video)
+  PRIVATE_DEPS opencv_imgproc opencv_video flann::flann_cpp)
 
 vggt_slam_add_test(frontend_submap_test SOURCES submap_test.cc DEPS vggt_slam::frontend LABELS unit)
 vggt_slam_add_test(frontend_keyframes_test SOURCES keyframes_test.cc DEPS vggt_slam::frontend opencv_imgcodecs opencv_imgproc LABELS unit)
+vggt_slam_add_test(frontend_retrieval_test SOURCES retrieval_test.cc DEPS vggt_slam::frontend LABELS unit)
