@@ -4,5 +4,6 @@
 
 namespace vggt_slam::cli {
 
+int RunEvaluate(int argc, char** argv);  // tools/evaluate_command.cc
 
 }  // namespace vggt_slam::cli

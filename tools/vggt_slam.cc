@@ -17,6 +17,8 @@ struct Command {
 
 // Add a row here for every new subcommand (declared in commands.h).
 const std::vector<Command> kCommands = {
+    {"evaluate", "ATE/RPE of a trajectory against ground truth (evo's numbers)",
+     vggt_slam::cli::RunEvaluate},
 };
 
 void PrintHelp() {
