@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 
@@ -84,6 +85,30 @@ TEST(SubmapSimulatorTest, MotionKeyframesFollowTheThresholds) {
       EXPECT_EQ(over, i == keyframes[k + 1]) << i;
     }
   }
+}
+
+// Smallest over largest principal standard deviation of the points.
+double Planarity(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& p : points) mean += p;
+  mean /= points.size();
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();
+  for (const Eigen::Vector3d& p : points) {
+    covariance += (p - mean) * (p - mean).transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(covariance);
+  return std::sqrt(solver.eigenvalues()(0) / solver.eigenvalues()(2));
+}
+
+// The furnished room gives every keyframe a non-planar view, so that
+// sl4-points is well posed on it (acceptance 2 of issue 3).
+TEST(SubmapSimulatorTest, RoomViewsAreNeverPlanar) {
+  const Fixture f(SimNoiseOptions::None());
+  double worst = 1.0;
+  for (int keyframe : f.simulator.keyframes()) {
+    worst = std::min(worst, Planarity(f.sequence.TruePointsInCamera(keyframe, 8)));
+  }
+  EXPECT_GT(worst, 0.03);
 }
 
 TEST(SubmapSimulatorTest, SubmapsShareTheirOverlapFrame) {

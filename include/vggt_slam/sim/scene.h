@@ -71,7 +71,7 @@ struct RoomOptions {
   double interior_box_max_m = 0.8;
   // Panels against each of the six walls (shelves, doors, pictures): their
   // depth into the room varies so that no wall is a single plane.
-  int panels_per_wall = 3;
+  int panels_per_wall = 10;
   double panel_max_depth_m = 0.3;
   // No box comes closer than this to any camera centre, metres.
   double camera_clearance_m = 0.4;
