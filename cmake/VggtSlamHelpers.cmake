@@ -32,7 +32,10 @@ function(vggt_slam_add_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} vggt_slam::testing GTest::gtest GTest::gtest_main)
   gtest_discover_tests(${name}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
-    DISCOVERY_MODE PRE_TEST
+    # POST_BUILD: CMake 3.25's PRE_TEST mode can leave self-including
+    # *_include.cmake files after an automatic re-configure.
+    DISCOVERY_MODE POST_BUILD
+    DISCOVERY_TIMEOUT 120
     PROPERTIES LABELS "${ARG_LABELS}" TIMEOUT ${ARG_TIMEOUT}
                ENVIRONMENT "VGGT_SLAM_BINARY_DIR=${PROJECT_BINARY_DIR}")
 endfunction()
