@@ -187,9 +187,14 @@ Eigen::Matrix4d Sl4Retract(const Eigen::Matrix4d& world_from_node,
   if (!TryNormalizeSl4(step, &normalized_step)) {
     // Large steps leave the region where I + xi^ has a positive
     // determinant; the exponential is defined everywhere (GTSAM does the
-    // same). It can still overflow for absurd steps: stay put then, so that
-    // Ceres sees a rejected step rather than a failed Plus.
-    normalized_step = Sl4Hat(xi, basis).exp();
+    // same). Steps longer than kMaxExpNorm are shortened first so that it
+    // cannot overflow: Plus must still move (Ceres' gradient test measures
+    // x - Plus(x, -g), and a Plus that stays put reads as convergence).
+    constexpr double kMaxExpNorm = 10.0;
+    const double norm = xi.norm();
+    const Vector15d bounded =
+        norm > kMaxExpNorm ? Vector15d(xi * (kMaxExpNorm / norm)) : xi;
+    normalized_step = Sl4Hat(bounded, basis).exp();
     if (!TryNormalizeSl4(normalized_step, &normalized_step)) {
       return world_from_node;
     }

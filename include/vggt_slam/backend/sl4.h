@@ -74,8 +74,8 @@ bool TryNormalizeSl4(const Eigen::Matrix4d& matrix, Eigen::Matrix4d* result);
 
 // The optimiser's retraction (METHOD.md §4, GTSAM's chart):
 // H (+) xi = H (I + xi^) / det(I + xi^)^(1/4), and H Exp(xi) when
-// det(I + xi^) <= 0. Always finite: returns H itself when xi is not finite or
-// Exp overflows.
+// det(I + xi^) <= 0, with xi first shortened to norm 10 if longer (so that
+// Exp cannot overflow). Always finite: returns H itself for a non-finite xi.
 Eigen::Matrix4d Sl4Retract(const Eigen::Matrix4d& world_from_node,
                            const Vector15d& xi,
                            Sl4Basis basis = Sl4Basis::kOrthonormal);
