@@ -19,6 +19,7 @@ constexpr double kDegToRad = M_PI / 180.0;
 // come from separate streams, so a frame can be rebuilt alone.
 constexpr uint64_t kRegularSubmap = 0;
 constexpr uint64_t kLoopSubmap = 1;
+constexpr uint64_t kExternalSubmap = 2;
 constexpr uint64_t kSubmapLevel = 0xffffffffu;
 
 std::mt19937_64 MakeStream(uint64_t seed,
@@ -553,6 +554,49 @@ SubmapPrediction SubmapSimulator::MakeLoopSubmap(int loop) const {
   prediction.is_loop_closure = true;
   prediction.frames = BuildFrames(LoopPlan(loop), -1);
   return prediction;
+}
+
+SubmapPrediction SubmapSimulator::MakeExternalSubmap(
+    const std::vector<int>& sequence_frames,
+    const std::vector<int>& keyframe_indices,
+    int stream_index) const {
+  VGGT_SLAM_CHECK(!sequence_frames.empty() &&
+                      sequence_frames.size() == keyframe_indices.size() &&
+                      stream_index >= 0,
+                  "bad external submap");
+  for (int frame : sequence_frames) {
+    VGGT_SLAM_CHECK(frame >= 0 && frame < static_cast<int>(sequence_.size()),
+                    "bad sequence frame " << frame);
+  }
+  Plan plan;
+  plan.stream = (kExternalSubmap << 32) | static_cast<uint64_t>(stream_index);
+  plan.frames = sequence_frames;
+  plan.keyframes = keyframe_indices;
+  SubmapPrediction prediction;
+  prediction.submap_index = stream_index;
+  prediction.frames = BuildFrames(plan, -1);
+  return prediction;
+}
+
+double SubmapSimulator::ViewOverlapOfFrames(int frame_a, int frame_b) const {
+  const int stride = options_.loops.overlap_stride_px;
+  const Rigid3d& world_from_a = sequence_.frame(frame_a).world_from_cam;
+  const Rigid3d& world_from_b = sequence_.frame(frame_b).world_from_cam;
+  const Eigen::Matrix3d& intrinsics = sequence_.grid_intrinsics();
+  const int width = sequence_.grid().width;
+  const int height = sequence_.grid().height;
+  return std::min(ViewOverlap(sequence_.TruePointsInCamera(frame_a, stride),
+                              world_from_a,
+                              world_from_b,
+                              intrinsics,
+                              width,
+                              height),
+                  ViewOverlap(sequence_.TruePointsInCamera(frame_b, stride),
+                              world_from_b,
+                              world_from_a,
+                              intrinsics,
+                              width,
+                              height));
 }
 
 SimSubmapTruth SubmapSimulator::TruthOf(const Plan& plan) const {

@@ -124,6 +124,19 @@ class SubmapSimulator {
   // The 2-frame loop-closure prediction [query, retrieved] of loops()[loop],
   // with submap_index = num_submaps() + loop and is_loop_closure set.
   SubmapPrediction MakeLoopSubmap(int loop) const;
+  // The prediction for any list of sequence frames, for callers that choose
+  // keyframes and submaps themselves (the reconstruct pipeline's simulated
+  // predictor): frame f is sequence frame sequence_frames[f] with
+  // keyframe_index keyframe_indices[f]; submap_index = stream_index. It draws
+  // from random stream `stream_index` of a kind of its own, so it never
+  // repeats the noise of MakeSubmap or MakeLoopSubmap.
+  SubmapPrediction MakeExternalSubmap(const std::vector<int>& sequence_frames,
+                                      const std::vector<int>& keyframe_indices,
+                                      int stream_index) const;
+  // The loop search's view overlap of two sequence frames (LoopSearchOptions::
+  // min_view_overlap): the smaller of the fractions of each frame's scene
+  // points that the other frame sees.
+  double ViewOverlapOfFrames(int frame_a, int frame_b) const;
 
   SimSubmapTruth Truth(int submap) const;
   SimSubmapTruth LoopTruth(int loop) const;
