@@ -482,7 +482,10 @@ FramePrediction SubmapSimulator::BuildFrame(uint64_t stream,
       prediction.depth(v, u) = static_cast<float>(
           true_m * unit * std::exp(bias + smooth + pixel_error));
       const double nearness = std::min(
-          1.0, std::pow(median_m / true_m, noise.confidence_depth_exponent));
+          1.0,
+          noise.confidence_depth_exponent == 1.0
+              ? median_m / true_m  // the default; pow() is slow per pixel
+              : std::pow(median_m / true_m, noise.confidence_depth_exponent));
       prediction.confidence(v, u) = static_cast<float>(
           1.0 + noise.confidence_peak * nearness *
                     std::exp(-std::abs(pixel_error) /
