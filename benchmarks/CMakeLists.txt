@@ -11,5 +11,6 @@ function(vggt_slam_add_benchmark name)
 endfunction()
 
 # One line per benchmark below.
+vggt_slam_add_benchmark(export_benchmark SOURCES export_benchmark.cc DEPS vggt_slam::io)
 vggt_slam_add_benchmark(retrieval_benchmark SOURCES retrieval_benchmark.cc DEPS vggt_slam::frontend)
 vggt_slam_add_benchmark(evaluate_benchmark SOURCES evaluate_benchmark.cc DEPS vggt_slam::eval)

@@ -13,7 +13,7 @@ packages=(
   libopencv-dev libopenimageio-dev python3-imath openimageio-tools libflann-dev liblz4-dev
   libtorch-dev nlohmann-json3-dev libcli11-dev libzip-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  colmap
+  colmap python3-open3d
 )
 
 missing=()

@@ -779,6 +779,11 @@ void ValidateExportInput(const ExportInput& input,
       VGGT_SLAM_THROW_INPUT(label << ": --export_mvs needs the keyframe's "
                                      "colours for the workspace images");
     }
+    if (options.export_mvs && !cv::haveImageWriter(frame.image_name)) {
+      VGGT_SLAM_THROW_INPUT(label << ": --export_mvs cannot write an image "
+                                     "with this file extension (use e.g. "
+                                     ".jpg or .png)");
+    }
     ComputeNetworkGridMapping(frame.original_width,
                               frame.original_height,
                               frame.width(),

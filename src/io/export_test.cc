@@ -533,6 +533,11 @@ TEST(Export, OtherBadInputsNameTheFrame) {
   mvs.export_mvs = true;
   EXPECT_NE(ExportError(input, mvs, dir / "d").find("frame 6"),
             std::string::npos);
+  input = SceneInput();
+  input.frames[8].image_name = "rgb/1008.notanimage";
+  EXPECT_NE(ExportError(input, mvs, dir / "f").find("frame 8"),
+            std::string::npos);
+  EXPECT_FALSE(fs::exists(dir / "f" / "sparse")) << "refused before writing";
   EXPECT_NE(ExportError(ExportInput(), ExportOptions(), dir / "e")
                 .find("no keyframes"),
             std::string::npos);
