@@ -1,10 +1,14 @@
-# Module nn: VGGT (and the DINOv2 ViT that SALAD reuses) in libtorch.
+# Module nn: VGGT and SALAD (sharing one DINOv2 ViT) in libtorch.
 # libtorch stays private: the public headers in include/vggt_slam/nn use plain
-# C++ types only. Only layers.cc, vit.cc, vggt_model.cc, weights.cc and
-# vggt.cc include ATen (each costs a slow compile; keep that list short).
+# C++ types only. Only layers.cc, vit.cc, vggt_model.cc, weights.cc,
+# torch_device.cc, vggt.cc, salad_model.cc and salad.cc include ATen (each
+# costs a slow compile; keep that list short).
 vggt_slam_add_library(nn
   SOURCES
+    config_json.cc
     vggt_config.cc
+    salad_config.cc
+    salad_input.cc
     precision.cc
     preprocess.cc
     match_score.cc
@@ -13,7 +17,10 @@ vggt_slam_add_library(nn
     vit.cc
     vggt_model.cc
     weights.cc
+    torch_device.cc
     vggt.cc
+    salad_model.cc
+    salad.cc
   PUBLIC_DEPS vggt_slam::util vggt_slam::tensorio
   PRIVATE_DEPS torch nlohmann_json::nlohmann_json)
 if(TORCH_CUDA_LIBRARIES)
@@ -34,3 +41,10 @@ vggt_slam_add_test(nn_vggt_model_test SOURCES vggt_model_test.cc
   DEPS vggt_slam::nn torch LABELS parity)
 vggt_slam_add_test(nn_vggt_test SOURCES vggt_test.cc
   DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS parity)
+vggt_slam_add_test(nn_salad_config_test SOURCES salad_config_test.cc
+  DEPS vggt_slam::nn LABELS unit)
+vggt_slam_add_test(nn_salad_model_test SOURCES salad_model_test.cc
+  DEPS vggt_slam::nn torch LABELS parity)
+# Decodes the fixture PNGs with io.
+vggt_slam_add_test(nn_salad_test SOURCES salad_test.cc
+  DEPS vggt_slam::nn vggt_slam::io LABELS parity)

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <map>
 
+#include "torch_device.h"
 #include "vggt_model.h"
 #include "vggt_slam/io/safetensors.h"
 #include "vggt_slam/util/error.h"
@@ -14,48 +15,8 @@
 #include "vggt_slam/util/string.h"
 #include "weights.h"
 
-#if defined(VGGT_SLAM_WITH_CUDA)
-#include <ATen/cuda/CUDAContext.h>
-#endif
-
 namespace vggt_slam {
 namespace {
-
-at::ScalarType ToScalarType(Precision precision) {
-  switch (precision) {
-    case Precision::kBf16:
-      return at::kBFloat16;
-    case Precision::kFp16:
-      return at::kHalf;
-    default:
-      return at::kFloat;
-  }
-}
-
-ComputeDevice ResolveDevice(ComputeDevice requested) {
-  const bool has_cuda = at::hasCUDA();
-  if (requested == ComputeDevice::kCuda && !has_cuda) {
-    VGGT_SLAM_THROW_INPUT(
-        "--device cuda: no CUDA device is available (libtorch " TORCH_VERSION
-        " built with"
-        << (at::hasCUDA() ? "" : "out") << " CUDA support sees none)");
-  }
-  if (requested == ComputeDevice::kAuto) {
-    return has_cuda ? ComputeDevice::kCuda : ComputeDevice::kCpu;
-  }
-  return requested;
-}
-
-int CudaComputeMajor(ComputeDevice device) {
-#if defined(VGGT_SLAM_WITH_CUDA)
-  if (device == ComputeDevice::kCuda) {
-    return at::cuda::getCurrentDeviceProperties()->major;
-  }
-#else
-  (void)device;
-#endif
-  return 0;
-}
 
 // torch 1.13's CPU build lacks some bf16 kernels (ConvTranspose2d in
 // particular on machines without oneDNN bf16); the heads then stay float32.
@@ -138,14 +99,12 @@ VggtPredictor::VggtPredictor(const VggtOptions& options)
   }
   impl.weights_path = ResolveVggtWeights(options.model_path, impl.config);
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
-  impl.device = ResolveDevice(options.device);
-  impl.precision = ResolvePrecision(options.precision,
-                                    impl.device,
-                                    CudaComputeMajor(impl.device),
-                                    DetectCpuFeatures());
-  impl.torch_device =
-      impl.device == ComputeDevice::kCuda ? at::Device(at::kCUDA) : at::kCPU;
-  const at::ScalarType compute = ToScalarType(impl.precision);
+  const nn::TorchPlacement placement =
+      nn::ResolvePlacement(options.device, options.precision);
+  impl.device = placement.device;
+  impl.precision = placement.precision;
+  impl.torch_device = placement.torch_device;
+  const at::ScalarType compute = placement.compute_dtype;
   bool heads_low = options.heads_in_compute_precision;
   if (heads_low && impl.device == ComputeDevice::kCpu &&
       compute != at::kFloat && !CpuConvolutionsSupport(compute)) {

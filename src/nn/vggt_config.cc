@@ -1,102 +1,16 @@
 #include "vggt_slam/nn/vggt_config.h"
 
-#include <fstream>
-#include <nlohmann/json.hpp>
-#include <set>
-#include <sstream>
-
+#include "config_json.h"
 #include "vggt_slam/util/error.h"
 
 namespace vggt_slam {
 namespace {
 
-using Json = nlohmann::json;
+using nn::Fail;
+using nn::Json;
+using nn::ObjectReader;
 
 constexpr const char* kFormat = "vggt-slam-model/1";
-
-bool Fail(std::string* why, const std::string& message) {
-  if (why) *why = message;
-  return false;
-}
-
-// Walks one JSON object, reading known keys into fields and rejecting keys
-// nobody asked for, so that a typo in a config is an error, not a default.
-class ObjectReader {
- public:
-  ObjectReader(const Json& object, std::string path, const std::string& label)
-      : object_(object), path_(std::move(path)), label_(label) {
-    if (!object_.is_object()) {
-      VGGT_SLAM_THROW_INPUT(label_ << ": '" << path_
-                                   << "' must be a JSON object");
-    }
-  }
-
-  template <typename T>
-  void Read(const std::string& key, T* value) {
-    seen_.insert(key);
-    const auto it = object_.find(key);
-    if (it == object_.end()) return;
-    try {
-      if constexpr (std::is_same_v<T, int>) {
-        if (!it->is_number_integer()) throw std::invalid_argument("");
-      } else if constexpr (std::is_same_v<T, double>) {
-        if (!it->is_number()) throw std::invalid_argument("");
-      } else if constexpr (std::is_same_v<T, bool>) {
-        if (!it->is_boolean()) throw std::invalid_argument("");
-      } else if constexpr (std::is_same_v<T, std::string>) {
-        if (!it->is_string()) throw std::invalid_argument("");
-      }
-      *value = it->get<T>();
-    } catch (const std::exception&) {
-      VGGT_SLAM_THROW_INPUT(label_ << ": '" << Key(key) << "' has the wrong "
-                                   << "type (" << it->dump() << ")");
-    }
-  }
-
-  template <size_t N>
-  void ReadArray(const std::string& key, std::array<int, N>* value) {
-    seen_.insert(key);
-    const auto it = object_.find(key);
-    if (it == object_.end()) return;
-    if (!it->is_array() || it->size() != N) {
-      VGGT_SLAM_THROW_INPUT(label_ << ": '" << Key(key) << "' must be an array "
-                                   << "of " << N << " integers");
-    }
-    for (size_t i = 0; i < N; ++i) {
-      if (!(*it)[i].is_number_integer()) {
-        VGGT_SLAM_THROW_INPUT(label_ << ": '" << Key(key)
-                                     << "' must hold integers");
-      }
-      (*value)[i] = (*it)[i].get<int>();
-    }
-  }
-
-  // Returns nullptr when the key is absent.
-  const Json* Child(const std::string& key) {
-    seen_.insert(key);
-    const auto it = object_.find(key);
-    return it == object_.end() ? nullptr : &*it;
-  }
-
-  std::string Key(const std::string& key) const {
-    return path_.empty() ? key : path_ + "." + key;
-  }
-
-  void RejectUnknown() const {
-    for (auto it = object_.begin(); it != object_.end(); ++it) {
-      if (!seen_.count(it.key())) {
-        VGGT_SLAM_THROW_INPUT(label_ << ": unknown key '" << Key(it.key())
-                                     << "'");
-      }
-    }
-  }
-
- private:
-  const Json& object_;
-  std::string path_;
-  const std::string& label_;
-  std::set<std::string> seen_;
-};
 
 struct EnumName {
   int value;
@@ -131,26 +45,6 @@ int ValueOf(const EnumName (&table)[N],
   }
   VGGT_SLAM_THROW_INPUT(label << ": '" << key << "' is '" << name
                               << "'; valid: " << valid);
-}
-
-void ReadVit(const Json& json,
-             const std::string& path,
-             const std::string& label,
-             VitConfig* c) {
-  ObjectReader r(json, path, label);
-  r.Read("image_size", &c->image_size);
-  r.Read("patch_size", &c->patch_size);
-  r.Read("in_channels", &c->in_channels);
-  r.Read("embed_dim", &c->embed_dim);
-  r.Read("depth", &c->depth);
-  r.Read("num_heads", &c->num_heads);
-  r.Read("mlp_ratio", &c->mlp_ratio);
-  r.Read("num_register_tokens", &c->num_register_tokens);
-  r.Read("layer_scale", &c->layer_scale);
-  r.Read("layer_norm_eps", &c->layer_norm_eps);
-  r.Read("interpolate_antialias", &c->interpolate_antialias);
-  r.Read("interpolate_offset", &c->interpolate_offset);
-  r.RejectUnknown();
 }
 
 void ReadAggregator(const Json& json,
@@ -206,21 +100,6 @@ void ReadDpt(const Json& json,
   r.Read("pos_embed", &c->pos_embed);
   r.Read("layer_norm_eps", &c->layer_norm_eps);
   r.RejectUnknown();
-}
-
-Json VitToJson(const VitConfig& c) {
-  return Json{{"image_size", c.image_size},
-              {"patch_size", c.patch_size},
-              {"in_channels", c.in_channels},
-              {"embed_dim", c.embed_dim},
-              {"depth", c.depth},
-              {"num_heads", c.num_heads},
-              {"mlp_ratio", c.mlp_ratio},
-              {"num_register_tokens", c.num_register_tokens},
-              {"layer_scale", c.layer_scale},
-              {"layer_norm_eps", c.layer_norm_eps},
-              {"interpolate_antialias", c.interpolate_antialias},
-              {"interpolate_offset", c.interpolate_offset}};
 }
 
 Json DptToJson(const DptHeadConfig& c) {
@@ -353,30 +232,14 @@ bool VggtConfig::Check(std::string* why) const {
 
 VggtConfig ParseVggtConfig(const std::string& json_text,
                            const std::string& label) {
-  Json json;
-  try {
-    json = Json::parse(json_text);
-  } catch (const Json::parse_error& error) {
-    VGGT_SLAM_THROW_INPUT(label << ": not valid JSON (" << error.what() << ")");
-  }
+  const Json json = nn::ParseConfigJson(json_text, label);
   VggtConfig config;
   ObjectReader r(json, "", label);
-  std::string format = kFormat;
-  r.Read("format", &format);
-  if (format != kFormat) {
-    VGGT_SLAM_THROW_INPUT(label << ": 'format' is '" << format
-                                << "'; expected '" << kFormat << "'");
-  }
+  nn::CheckConfigFormat(&r, kFormat, label);
   r.Read("name", &config.name);
-  if (const Json* weights = r.Child("weights")) {
-    ObjectReader w(*weights, "weights", label);
-    w.Read("file_name", &config.weights.file_name);
-    w.Read("url", &config.weights.url);
-    w.Read("sha256", &config.weights.sha256);
-    w.RejectUnknown();
-  }
+  nn::ReadWeightsInfo(&r, "weights", label, &config.weights);
   if (const Json* j = r.Child("patch_embed")) {
-    ReadVit(*j, "patch_embed", label, &config.patch_embed);
+    nn::ReadVitConfig(*j, "patch_embed", label, &config.patch_embed);
   }
   if (const Json* j = r.Child("aggregator")) {
     ReadAggregator(*j, label, &config.aggregator);
@@ -390,20 +253,7 @@ VggtConfig ParseVggtConfig(const std::string& json_text,
   if (const Json* j = r.Child("point_head")) {
     ReadDpt(*j, "point_head", label, &config.point_head);
   }
-  if (const Json* j = r.Child("ignored_weight_prefixes")) {
-    if (!j->is_array()) {
-      VGGT_SLAM_THROW_INPUT(label << ": 'ignored_weight_prefixes' must be an "
-                                     "array of strings");
-    }
-    config.ignored_weight_prefixes.clear();
-    for (const Json& prefix : *j) {
-      if (!prefix.is_string()) {
-        VGGT_SLAM_THROW_INPUT(label << ": 'ignored_weight_prefixes' must hold "
-                                       "strings");
-      }
-      config.ignored_weight_prefixes.push_back(prefix.get<std::string>());
-    }
-  }
+  r.ReadStrings("ignored_weight_prefixes", &config.ignored_weight_prefixes);
   r.RejectUnknown();
   std::string why;
   if (!config.Check(&why)) {
@@ -413,13 +263,7 @@ VggtConfig ParseVggtConfig(const std::string& json_text,
 }
 
 VggtConfig LoadVggtConfig(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  if (!in) {
-    VGGT_SLAM_THROW_INPUT("cannot read model config " << path.string());
-  }
-  std::stringstream text;
-  text << in.rdbuf();
-  return ParseVggtConfig(text.str(), path.string());
+  return ParseVggtConfig(nn::ReadConfigFile(path), path.string());
 }
 
 std::string VggtConfigToJson(const VggtConfig& c) {
@@ -427,11 +271,8 @@ std::string VggtConfigToJson(const VggtConfig& c) {
   const CameraHeadConfig& h = c.camera_head;
   Json json{{"format", kFormat},
             {"name", c.name},
-            {"weights",
-             {{"file_name", c.weights.file_name},
-              {"url", c.weights.url},
-              {"sha256", c.weights.sha256}}},
-            {"patch_embed", VitToJson(c.patch_embed)},
+            {"weights", nn::WeightsInfoToJson(c.weights)},
+            {"patch_embed", nn::VitConfigToJson(c.patch_embed)},
             {"aggregator",
              {{"embed_dim", a.embed_dim},
               {"depth", a.depth},

@@ -112,7 +112,10 @@ VitFeatures VisionTransformer::ForwardFeatures(const at::Tensor& images,
     out.pos_embed = pos_embed;
     out.tokens_block0_in = x;
   }
-  for (const auto& block : blocks_) x = (*block)(x);
+  for (const auto& block : blocks_) {
+    x = (*block)(x);
+    if (keep_debug) out.block_outputs.push_back(x);
+  }
   const at::Tensor normed = norm_(x);
   out.cls_token = normed.select(1, 0);
   out.register_tokens = normed.narrow(1, 1, num_registers);

@@ -19,10 +19,11 @@ struct VitFeatures {
   at::Tensor register_tokens;  // (B, registers, C) after the final norm
   at::Tensor patch_tokens;     // (B, h*w, C) after the final norm
   at::Tensor prenorm;          // (B, 1+registers+h*w, C) before it
-  // Only with keep_debug: the interpolated embedding (1, 1+h*w, C) and the
-  // tokens entering block 0.
+  // Only with keep_debug: the interpolated embedding (1, 1+h*w, C), the
+  // tokens entering block 0 and the output of every block.
   at::Tensor pos_embed;
   at::Tensor tokens_block0_in;
+  std::vector<at::Tensor> block_outputs;
 };
 
 // The learned tokens of the ViT, declared first as in the reference.

@@ -65,7 +65,7 @@ bool IsIgnored(const std::string& name,
 }  // namespace
 
 void ValidateCheckpoint(const ParamList& params,
-                        const SafetensorsFile& file,
+                        const TensorSource& file,
                         const std::vector<std::string>& ignored_prefixes,
                         const std::string& model_name) {
   std::vector<std::string> missing, wrong_shape, wrong_dtype, unexpected;
@@ -103,7 +103,7 @@ void ValidateCheckpoint(const ParamList& params,
 }
 
 LoadStats LoadCheckpoint(const ParamList& params,
-                         const std::shared_ptr<const SafetensorsFile>& file,
+                         const std::shared_ptr<const TensorSource>& file,
                          const std::vector<std::string>& ignored_prefixes,
                          const std::string& model_name,
                          const PlacementFn& placement) {

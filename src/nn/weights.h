@@ -1,5 +1,6 @@
-// Filling a module tree's parameters (layers.h ParamList) from a safetensors
-// checkpoint, or with random values for benchmarks.
+// Filling a module tree's parameters (layers.h ParamList) from a checkpoint
+// (safetensors or PyTorch zip, io/tensor_source.h), or with random values for
+// benchmarks.
 #pragma once
 
 #include <functional>
@@ -8,7 +9,7 @@
 #include <vector>
 
 #include "layers.h"
-#include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/io/tensor_source.h"
 
 namespace vggt_slam::nn {
 
@@ -18,7 +19,7 @@ namespace vggt_slam::nn {
 // InputError naming the file and the first few offenders of each kind.
 // Allocates nothing.
 void ValidateCheckpoint(const ParamList& params,
-                        const SafetensorsFile& file,
+                        const TensorSource& file,
                         const std::vector<std::string>& ignored_prefixes,
                         const std::string& model_name);
 
@@ -40,7 +41,7 @@ struct LoadStats {
 // CPU and the data is aligned (the view keeps `file` alive), otherwise a
 // converted copy. Parameters are read-only afterwards.
 LoadStats LoadCheckpoint(const ParamList& params,
-                         const std::shared_ptr<const SafetensorsFile>& file,
+                         const std::shared_ptr<const TensorSource>& file,
                          const std::vector<std::string>& ignored_prefixes,
                          const std::string& model_name,
                          const PlacementFn& placement);

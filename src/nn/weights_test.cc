@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include "vggt_slam/io/safetensors.h"
 #include "vggt_slam/testing/testing.h"
 #include "vggt_slam/util/error.h"
 

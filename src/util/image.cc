@@ -11,7 +11,6 @@ namespace {
 // Pillow keeps 8 bits for the result and 2 bits of headroom for filters with
 // negative lobes: 32 - 8 - 2 fractional bits.
 constexpr int kPrecisionBits = 32 - 8 - 2;
-constexpr double kCubicSupport = 2.0;
 
 double CubicKernel(double x) {
   constexpr double a = -0.5;
@@ -19,6 +18,27 @@ double CubicKernel(double x) {
   if (x < 1.0) return ((a + 2.0) * x - (a + 3.0)) * x * x + 1.0;
   if (x < 2.0) return (((x - 5.0) * x + 8.0) * x - 4.0) * a;
   return 0.0;
+}
+
+double TriangleKernel(double x) {
+  x = std::abs(x);
+  return x < 1.0 ? 1.0 - x : 0.0;
+}
+
+struct Filter {
+  double (*kernel)(double);
+  double support;  // half-width at scale 1, in input samples
+};
+
+Filter FilterOf(PillowFilter filter) {
+  switch (filter) {
+    case PillowFilter::kBilinear:
+      return {TriangleKernel, 1.0};
+    case PillowFilter::kBicubic:
+      return {CubicKernel, 2.0};
+  }
+  VGGT_SLAM_CHECK(false, "unknown filter " << static_cast<int>(filter));
+  return {};
 }
 
 // Fixed-point filter taps of one output line: input indices
@@ -30,11 +50,11 @@ struct Taps {
 
 // One set of taps per output sample, for resampling `in_size` samples to
 // `out_size` over the full input extent.
-std::vector<Taps> ComputeTaps(int in_size, int out_size) {
+std::vector<Taps> ComputeTaps(int in_size, int out_size, const Filter& filter) {
   const double scale = static_cast<double>(in_size) / out_size;
   // Downscaling stretches the kernel so that it also low-pass filters.
   const double filter_scale = std::max(scale, 1.0);
-  const double support = kCubicSupport * filter_scale;
+  const double support = filter.support * filter_scale;
   const double inv_filter_scale = 1.0 / filter_scale;
   std::vector<Taps> result(out_size);
   std::vector<double> weights;
@@ -47,7 +67,7 @@ std::vector<Taps> ComputeTaps(int in_size, int out_size) {
     weights.assign(std::max(end - first, 0), 0.0);
     double sum = 0.0;
     for (size_t k = 0; k < weights.size(); ++k) {
-      weights[k] = CubicKernel((k + first - center + 0.5) * inv_filter_scale);
+      weights[k] = filter.kernel((k + first - center + 0.5) * inv_filter_scale);
       sum += weights[k];
     }
     Taps& taps = result[i];
@@ -72,10 +92,10 @@ uint8_t ClampFixedPoint(int64_t sum) {
 
 // Resamples rows [row_begin, row_end) of `in` horizontally to `width`.
 ImageU8 ResampleHorizontal(const ImageU8& in,
-                           int width,
+                           const std::vector<Taps>& taps,
                            int row_begin,
                            int row_end) {
-  const std::vector<Taps> taps = ComputeTaps(in.width, width);
+  const int width = static_cast<int>(taps.size());
   ImageU8 out(width, row_end - row_begin, in.channels);
   const int channels = in.channels;
   for (int y = row_begin; y < row_end; ++y) {
@@ -142,7 +162,10 @@ ImageU8::ImageU8(int width_px, int height_px, int num_channels, uint8_t fill)
       channels(num_channels),
       pixels(static_cast<size_t>(width_px) * height_px * num_channels, fill) {}
 
-ImageU8 ResizeBicubicPillow(const ImageU8& image, int width, int height) {
+ImageU8 ResizePillow(const ImageU8& image,
+                     int width,
+                     int height,
+                     PillowFilter filter) {
   if (image.empty() || image.width <= 0 || image.height <= 0) {
     VGGT_SLAM_THROW_INPUT("cannot resize an empty image");
   }
@@ -153,15 +176,22 @@ ImageU8 ResizeBicubicPillow(const ImageU8& image, int width, int height) {
   const bool need_horizontal = width != image.width;
   const bool need_vertical = height != image.height;
   if (!need_horizontal && !need_vertical) return image;
-  const std::vector<Taps> vertical_taps = ComputeTaps(image.height, height);
+  const Filter kernel = FilterOf(filter);
+  const std::vector<Taps> vertical_taps =
+      ComputeTaps(image.height, height, kernel);
   if (!need_horizontal) return ResampleVertical(image, vertical_taps, 0);
   // Only the rows the vertical pass reads need the horizontal pass.
   const int row_begin = vertical_taps.front().first;
   const int row_end = vertical_taps.back().first +
                       static_cast<int>(vertical_taps.back().weights.size());
-  ImageU8 horizontal = ResampleHorizontal(image, width, row_begin, row_end);
+  ImageU8 horizontal = ResampleHorizontal(
+      image, ComputeTaps(image.width, width, kernel), row_begin, row_end);
   if (!need_vertical) return horizontal;
   return ResampleVertical(horizontal, vertical_taps, row_begin);
+}
+
+ImageU8 ResizeBicubicPillow(const ImageU8& image, int width, int height) {
+  return ResizePillow(image, width, height, PillowFilter::kBicubic);
 }
 
 ImageU8 ToRgbOnWhite(const ImageU8& image) {

@@ -59,6 +59,31 @@ TEST(ImageTest, UpscalingOvershootIsClamped) {
   EXPECT_EQ(up.pixels.back(), 255);
 }
 
+TEST(ImageTest, BilinearMatchesTheTriangleFilterByHand) {
+  // Downscale 4 -> 2: support 2, output 0 centred at 1.0 weighs inputs
+  // 0, 1, 2 by tri(0.25), tri(0.25), tri(0.75) = 3/7, 3/7, 1/7: 200/7 = 28.6;
+  // output 1 weighs 1, 2, 3 by 1/7, 3/7, 3/7: 640/7 = 91.4.
+  ImageU8 ramp(4, 1, 1);
+  ramp.pixels = {0, 40, 80, 120};
+  EXPECT_EQ(ResizePillow(ramp, 2, 1, PillowFilter::kBilinear).pixels,
+            (std::vector<uint8_t>{29, 91}));
+  // Upscale 2 -> 4: centres 0.25, 0.75, 1.25, 1.75 in input pixels. The
+  // first and last see one tap; the middle two are exact 1/4 and 3/4
+  // blends (25 and 75, no rounding involved).
+  ImageU8 step(2, 1, 1);
+  step.pixels = {0, 100};
+  EXPECT_EQ(ResizePillow(step, 4, 1, PillowFilter::kBilinear).pixels,
+            (std::vector<uint8_t>{0, 25, 75, 100}));
+  // The same along y (the vertical pass alone).
+  ImageU8 column(1, 2, 1);
+  column.pixels = {0, 100};
+  EXPECT_EQ(ResizePillow(column, 1, 4, PillowFilter::kBilinear).pixels,
+            (std::vector<uint8_t>{0, 25, 75, 100}));
+  // Bicubic differs on the same input (negative lobes, support 2).
+  EXPECT_NE(ResizePillow(step, 4, 1, PillowFilter::kBicubic).pixels,
+            (std::vector<uint8_t>{0, 25, 75, 100}));
+}
+
 TEST(ImageTest, AlphaCompositesOntoWhiteLikePillow) {
   ImageU8 rgba(4, 1, 4);
   rgba.pixels = {10,

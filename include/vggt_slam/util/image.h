@@ -1,7 +1,8 @@
 // A plain 8-bit image and the pixel operations that must match Pillow bit for
 // bit, because the networks were trained (and their fixtures produced) on
-// images that went through Pillow: `Image.resize(..., BICUBIC)` and
-// `Image.alpha_composite` onto opaque white.
+// images that went through Pillow: `Image.resize(..., BICUBIC)` (VGGT),
+// `Image.resize(..., BILINEAR)` (SALAD) and `Image.alpha_composite` onto
+// opaque white.
 //
 // Std-only, so that every module (io reads files into it, nn preprocesses it)
 // can share it without pulling in an image library.
@@ -33,12 +34,23 @@ struct ImageU8 {
   }
 };
 
-// Resizes like Pillow's 8-bit `Image.resize((width, height), BICUBIC)`:
-// separable cubic convolution (a = -0.5) whose support widens with the
-// downscale factor (antialiasing), coefficients in 22-bit fixed point, the
-// horizontal pass first with a clamped 8-bit intermediate, then the vertical
-// pass. Works on any channel count (each channel independently). Throws
-// InputError for a non-positive target size or an empty image.
+// Pillow's resampling filters: BILINEAR is the triangle (support 1), BICUBIC
+// cubic convolution with a = -0.5 (support 2).
+enum class PillowFilter { kBilinear, kBicubic };
+
+// Resizes like Pillow's 8-bit `Image.resize((width, height), filter)`: a
+// separable filter whose support widens with the downscale factor
+// (antialiasing), coefficients in 22-bit fixed point, the horizontal pass
+// first with a clamped 8-bit intermediate, then the vertical pass; a pass
+// whose size does not change is skipped. Works on any channel count (each
+// channel independently). Throws InputError for a non-positive target size
+// or an empty image.
+ImageU8 ResizePillow(const ImageU8& image,
+                     int width,
+                     int height,
+                     PillowFilter filter);
+
+// ResizePillow with BICUBIC (VGGT's loader).
 ImageU8 ResizeBicubicPillow(const ImageU8& image, int width, int height);
 
 // Converts any channel layout to 3-channel RGB the way VGGT's loader does with
