@@ -2,6 +2,7 @@
 // 518 x 392 grid (synthetic: a camera sliding along a wall with a floor).
 // Baseline in the same run: writing the same number of bytes with a plain
 // ofstream, so that the export's cost can be read as a ratio to raw I/O.
+// Times are wall-clock (the export is I/O bound).
 //
 //   build-*/benchmarks/export_benchmark [--keyframes=N]
 //   [--benchmark_filter=...]
@@ -166,11 +167,26 @@ void BM_RawWriteBaseline(benchmark::State& state) {
   fs::remove_all(dir);
 }
 
-BENCHMARK(BM_RawWriteBaseline)->Unit(benchmark::kSecond)->Iterations(1);
-BENCHMARK(BM_ExportDefaults)->Unit(benchmark::kSecond)->Iterations(1);
-BENCHMARK(BM_ExportText)->Unit(benchmark::kSecond)->Iterations(1);
-BENCHMARK(BM_ExportVoxel2cm)->Unit(benchmark::kSecond)->Iterations(1);
-BENCHMARK(BM_ExportWithMvs)->Unit(benchmark::kSecond)->Iterations(1);
+BENCHMARK(BM_RawWriteBaseline)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK(BM_ExportDefaults)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK(BM_ExportText)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK(BM_ExportVoxel2cm)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
+BENCHMARK(BM_ExportWithMvs)
+    ->Unit(benchmark::kSecond)
+    ->Iterations(1)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace vggt_slam
