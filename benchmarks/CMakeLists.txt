@@ -14,3 +14,5 @@ endfunction()
 vggt_slam_add_benchmark(export_benchmark SOURCES export_benchmark.cc DEPS vggt_slam::io)
 vggt_slam_add_benchmark(retrieval_benchmark SOURCES retrieval_benchmark.cc DEPS vggt_slam::frontend)
 vggt_slam_add_benchmark(evaluate_benchmark SOURCES evaluate_benchmark.cc DEPS vggt_slam::eval)
+# Not a Google Benchmark: one growing graph per configuration.
+vggt_slam_add_benchmark(backend_benchmark SOURCES backend_benchmark.cc DEPS vggt_slam::backend)

@@ -5,7 +5,9 @@
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 
+#include <cmath>
 #include <deque>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <unordered_map>
@@ -133,26 +135,25 @@ bool BackendOptions::Check(std::string* why) const {
 
 struct SubmapGraph::Impl {
   explicit Impl(const BackendOptions& graph_options)
-      : options(graph_options), manifold(graph_options.basis) {
-    ceres::Problem::Options problem_options;
-    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-    problem = std::make_unique<ceres::Problem>(problem_options);
-  }
+      : options(graph_options), manifold(graph_options.basis) {}
 
   // The overlap copy that the next regular submap connects to.
   struct PreviousFrame {
     FramePrediction frame;
     int node_id = -1;
   };
+  struct Neighbour {
+    int edge = -1;
+    int node = -1;
+  };
 
   BackendOptions options;
-  Sl4Manifold manifold;  // shared by all nodes; outlives the problem
-  std::unique_ptr<ceres::Problem> problem;
+  Sl4Manifold manifold;                 // shared by all nodes
   std::deque<Matrix4dRowMajor> values;  // deque: stable block addresses
   std::vector<GraphNode> nodes;
   std::vector<GraphEdge> edges;
-  std::vector<const ceres::CostFunction*> costs;
+  std::vector<std::unique_ptr<ceres::CostFunction>> costs;  // per edge
+  std::vector<std::vector<Neighbour>> adjacency;            // per node
   std::map<int, std::vector<int>> submap_nodes;
   std::unordered_map<int, std::vector<int>> keyframe_nodes;
   std::unique_ptr<PreviousFrame> previous;
@@ -188,15 +189,26 @@ struct SubmapGraph::Impl {
     node.intrinsics = frame.intrinsics;
     node.confidence_threshold = confidence_threshold;
     values.push_back(world_from_node);
-    double* block = values.back().data();
-    problem->AddParameterBlock(block, 16, &manifold);
-    if (node.id == 0) problem->SetParameterBlockConstant(block);
+    adjacency.emplace_back();
     submap_nodes[submap_index].push_back(node.id);
     if (!in_loop_closure_submap && frame.keyframe_index >= 0) {
       keyframe_nodes[frame.keyframe_index].push_back(node.id);
     }
     nodes.push_back(std::move(node));
     return nodes.back().id;
+  }
+
+  double EdgeCost(int edge_id) const {
+    const GraphEdge& edge = edges[static_cast<size_t>(edge_id)];
+    const double* parameters[2] = {
+        values[static_cast<size_t>(edge.from_node)].data(),
+        values[static_cast<size_t>(edge.to_node)].data()};
+    Vector15d residual;
+    if (!costs[static_cast<size_t>(edge_id)]->Evaluate(
+            parameters, residual.data(), nullptr)) {
+      return std::numeric_limits<double>::infinity();
+    }
+    return 0.5 * residual.squaredNorm();
   }
 
   // Adds the factor and returns its cost at the current values.
@@ -213,26 +225,25 @@ struct SubmapGraph::Impl {
     edge.kind = kind;
     edge.measurement = measurement;
     edge.alignment = alignment;
-    ceres::CostFunction* cost = nullptr;
     if (options.jacobians == JacobianMode::kAutoDiff) {
-      cost = new ceres::AutoDiffCostFunction<Sl4BetweenFunctor, 15, 16, 16>(
-          new Sl4BetweenFunctor(measurement, options.sigma, options.basis));
+      costs.push_back(
+          std::make_unique<
+              ceres::AutoDiffCostFunction<Sl4BetweenFunctor, 15, 16, 16>>(
+              new Sl4BetweenFunctor(
+                  measurement, options.sigma, options.basis)));
     } else {
-      cost = new Sl4BetweenCost(
-          measurement, options.sigma, options.basis, options.chart);
+      costs.push_back(std::make_unique<Sl4BetweenCost>(
+          measurement, options.sigma, options.basis, options.chart));
     }
-    double* from_block = values[static_cast<size_t>(from)].data();
-    double* to_block = values[static_cast<size_t>(to)].data();
-    problem->AddResidualBlock(cost, nullptr, from_block, to_block);
-    costs.push_back(cost);
+    adjacency[static_cast<size_t>(from)].push_back({edge.id, to});
+    adjacency[static_cast<size_t>(to)].push_back({edge.id, from});
     update->new_edges.push_back(edge.id);
     edges.push_back(std::move(edge));
-    const double* parameters[2] = {from_block, to_block};
-    Vector15d residual;
-    VGGT_SLAM_CHECK(cost->Evaluate(parameters, residual.data(), nullptr),
+    const double cost = EdgeCost(edges.back().id);
+    VGGT_SLAM_CHECK(std::isfinite(cost),
                     "between factor of edge "
                         << edges.back().id << " failed at its initial value");
-    return 0.5 * residual.squaredNorm();
+    return cost;
   }
 
   Eigen::Matrix4d Value(int node_id) const {
@@ -246,12 +257,84 @@ struct SubmapGraph::Impl {
     return alignment;
   }
 
-  SolveSummary Solve() {
+  // Edges on no cycle (Tarjan's bridge search, iterative).
+  std::vector<char> FindBridges() const {
+    const size_t n = nodes.size();
+    std::vector<int> discovery(n, -1);
+    std::vector<int> low(n, 0);
+    std::vector<char> bridge(edges.size(), 0);
+    struct Frame {
+      int node;
+      int parent_edge;
+      size_t next;
+    };
+    std::vector<Frame> stack;
+    int time = 0;
+    for (size_t start = 0; start < n; ++start) {
+      if (discovery[start] >= 0) continue;
+      discovery[start] = low[start] = time++;
+      stack.push_back({static_cast<int>(start), -1, 0});
+      while (!stack.empty()) {
+        Frame& frame = stack.back();
+        const std::vector<Neighbour>& around =
+            adjacency[static_cast<size_t>(frame.node)];
+        if (frame.next < around.size()) {
+          const Neighbour next = around[frame.next++];
+          if (next.edge == frame.parent_edge) continue;
+          const size_t other = static_cast<size_t>(next.node);
+          if (discovery[other] < 0) {
+            discovery[other] = low[other] = time++;
+            stack.push_back({next.node, next.edge, 0});
+          } else {
+            low[static_cast<size_t>(frame.node)] = std::min(
+                low[static_cast<size_t>(frame.node)], discovery[other]);
+          }
+          continue;
+        }
+        const Frame done = frame;
+        stack.pop_back();
+        if (stack.empty()) break;
+        const size_t parent = static_cast<size_t>(stack.back().node);
+        const size_t child = static_cast<size_t>(done.node);
+        low[parent] = std::min(low[parent], low[child]);
+        if (low[child] > discovery[parent]) {
+          bridge[static_cast<size_t>(done.parent_edge)] = 1;
+        }
+      }
+    }
+    return bridge;
+  }
+
+  // Levenberg-Marquardt over `component` (node ids) and the given factors,
+  // with node `fixed` held constant; other nodes are not touched.
+  SolveSummary RunSolver(const std::vector<int>& component,
+                         const std::vector<int>& factor_ids,
+                         int fixed) {
     SolveSummary result;
     Timer timer;
-    if (problem->NumResidualBlocks() == 0) {
+    result.num_nodes_optimized = static_cast<int>(component.size());
+    if (factor_ids.empty()) {
+      result.converged = true;
       result.termination = "skipped: no factors";
       return result;
+    }
+    ceres::Problem::Options problem_options;
+    problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    for (int node : component) {
+      problem.AddParameterBlock(
+          values[static_cast<size_t>(node)].data(), 16, &manifold);
+    }
+    problem.SetParameterBlockConstant(
+        values[static_cast<size_t>(fixed)].data());
+    for (int id : factor_ids) {
+      const GraphEdge& edge = edges[static_cast<size_t>(id)];
+      problem.AddResidualBlock(
+          costs[static_cast<size_t>(id)].get(),
+          nullptr,
+          values[static_cast<size_t>(edge.from_node)].data(),
+          values[static_cast<size_t>(edge.to_node)].data());
     }
     ceres::Solver::Options solver_options;
     solver_options.minimizer_type = ceres::TRUST_REGION;
@@ -272,7 +355,7 @@ struct SubmapGraph::Impl {
         options.solver.absolute_function_tolerance);
     solver_options.callbacks.push_back(&absolute_decrease);
     ceres::Solver::Summary summary;
-    ceres::Solve(solver_options, problem.get(), &summary);
+    ceres::Solve(solver_options, &problem, &summary);
     result.solved = true;
     result.converged = summary.termination_type == ceres::CONVERGENCE ||
                        summary.termination_type == ceres::USER_SUCCESS;
@@ -287,9 +370,27 @@ struct SubmapGraph::Impl {
     return result;
   }
 
-  // Solves unless the new factors are already satisfied: they then hang off
-  // the graph as a tree branch and leave the optimum where it was.
-  SolveSummary SolveIfNeeded(double new_cost) {
+  SolveSummary SolveAll() {
+    std::vector<int> all_nodes(nodes.size());
+    std::vector<int> all_edges(edges.size());
+    for (size_t i = 0; i < nodes.size(); ++i)
+      all_nodes[i] = static_cast<int>(i);
+    for (size_t i = 0; i < edges.size(); ++i)
+      all_edges[i] = static_cast<int>(i);
+    if (nodes.empty()) return SolveSummary();
+    return RunSolver(all_nodes, all_edges, 0);
+  }
+
+  // Re-solves after `new_edges` were added. Exact but local: the factors are
+  // invariant to a common left transform of all nodes, so a bridge (an edge
+  // on no cycle) is satisfied at the optimum, and each 2-edge-connected
+  // component can be optimised alone with its node nearest to node 0 held;
+  // what hangs off its other nodes then moves rigidly with them. New edges
+  // that are all bridges (a submap without a loop) change nothing, so a
+  // chain costs no solve at all and a loop costs only its cycles.
+  SolveSummary SolveAfter(const std::vector<int>& new_edges, double new_cost) {
+    // Satisfied new factors leave the gradient, hence the optimum, as it
+    // was; this is the common case and needs no graph search.
     if (new_cost <= options.solver.skip_cost_tolerance) {
       SolveSummary skipped;
       skipped.converged = true;
@@ -298,7 +399,90 @@ struct SubmapGraph::Impl {
       skipped.termination = "skipped: the new factors are satisfied";
       return skipped;
     }
-    return Solve();
+    if (!options.solver.restrict_to_cycles) return SolveAll();
+    const std::vector<char> bridge = FindBridges();
+    std::vector<int> seeds;
+    for (int id : new_edges) {
+      if (!bridge[static_cast<size_t>(id)]) {
+        seeds.push_back(edges[static_cast<size_t>(id)].from_node);
+      }
+    }
+    if (seeds.empty()) {
+      // Only bridges: unsatisfied ones cannot arise from Add*, which
+      // initialises new nodes through them, but solve them exactly anyway.
+      return SolveAll();
+    }
+    // The component: nodes reachable from the seeds without crossing a
+    // bridge, and the factors inside it.
+    std::vector<char> inside(nodes.size(), 0);
+    std::vector<int> component;
+    std::vector<int> factors;
+    std::vector<int> queue;
+    for (int seed : seeds) {
+      if (inside[static_cast<size_t>(seed)]) continue;
+      inside[static_cast<size_t>(seed)] = 1;
+      queue.push_back(seed);
+    }
+    while (!queue.empty()) {
+      const int node = queue.back();
+      queue.pop_back();
+      component.push_back(node);
+      for (const Neighbour& next : adjacency[static_cast<size_t>(node)]) {
+        if (bridge[static_cast<size_t>(next.edge)]) continue;
+        if (!inside[static_cast<size_t>(next.node)]) {
+          inside[static_cast<size_t>(next.node)] = 1;
+          queue.push_back(next.node);
+        }
+      }
+    }
+    for (size_t id = 0; id < edges.size(); ++id) {
+      if (!bridge[id] && inside[static_cast<size_t>(edges[id].from_node)]) {
+        factors.push_back(static_cast<int>(id));
+      }
+    }
+    // Held node: the component's node closest to node 0 (breadth first).
+    const int fixed = NearestToOrigin(inside);
+    std::vector<Eigen::Matrix4d> before;
+    before.reserve(component.size());
+    for (int node : component) before.push_back(Value(node));
+    SolveSummary result = RunSolver(component, factors, fixed);
+    // Carry what hangs off each moved node along with it.
+    std::vector<char> visited = inside;
+    for (size_t i = 0; i < component.size(); ++i) {
+      const int anchor = component[i];
+      if (anchor == fixed) continue;
+      const Eigen::Matrix4d correction = Value(anchor) * before[i].inverse();
+      std::vector<int> stack = {anchor};
+      while (!stack.empty()) {
+        const int node = stack.back();
+        stack.pop_back();
+        for (const Neighbour& next : adjacency[static_cast<size_t>(node)]) {
+          if (visited[static_cast<size_t>(next.node)]) continue;
+          visited[static_cast<size_t>(next.node)] = 1;
+          Matrix4dRowMajor& value = values[static_cast<size_t>(next.node)];
+          value = correction * Eigen::Matrix4d(value);
+          stack.push_back(next.node);
+        }
+      }
+    }
+    return result;
+  }
+
+  int NearestToOrigin(const std::vector<char>& inside) const {
+    std::vector<char> seen(nodes.size(), 0);
+    std::vector<int> frontier = {0};
+    seen[0] = 1;
+    for (size_t head = 0; head < frontier.size(); ++head) {
+      const int node = frontier[head];
+      if (inside[static_cast<size_t>(node)]) return node;
+      for (const Neighbour& next : adjacency[static_cast<size_t>(node)]) {
+        if (!seen[static_cast<size_t>(next.node)]) {
+          seen[static_cast<size_t>(next.node)] = 1;
+          frontier.push_back(next.node);
+        }
+      }
+    }
+    VGGT_SLAM_CHECK(false, "the graph is not connected to node 0");
   }
 };
 
@@ -417,7 +601,7 @@ SubmapUpdate SubmapGraph::AddSubmap(const SubmapPrediction& submap) {
   impl.previous->node_id = update.new_nodes.back();
   ++impl.num_submaps;
 
-  update.solve = impl.SolveIfNeeded(new_cost);
+  update.solve = impl.SolveAfter(update.new_edges, new_cost);
   update.total_time_s = total.ElapsedSeconds();
   return update;
 }
@@ -530,12 +714,12 @@ SubmapUpdate SubmapGraph::AddLoopClosureSubmap(
                            retrieved_edge,
                            &update);
   ++impl.num_submaps;
-  update.solve = impl.SolveIfNeeded(new_cost);
+  update.solve = impl.SolveAfter(update.new_edges, new_cost);
   update.total_time_s = total.ElapsedSeconds();
   return update;
 }
 
-SolveSummary SubmapGraph::Optimize() { return impl_->Solve(); }
+SolveSummary SubmapGraph::Optimize() { return impl_->SolveAll(); }
 
 int SubmapGraph::num_nodes() const {
   return static_cast<int>(impl_->nodes.size());
@@ -582,8 +766,7 @@ Eigen::Matrix4d SubmapGraph::WorldFromNode(int id) const {
 
 double SubmapGraph::TotalCost() const {
   double cost = 0.0;
-  impl_->problem->Evaluate(
-      ceres::Problem::EvaluateOptions(), &cost, nullptr, nullptr, nullptr);
+  for (int id = 0; id < num_edges(); ++id) cost += impl_->EdgeCost(id);
   return cost;
 }
 

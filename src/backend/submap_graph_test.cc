@@ -323,6 +323,74 @@ TEST(SubmapGraph, LoopClosureCutsTheDriftByMoreThanHalf) {
   }
 }
 
+TEST(SubmapGraph, LocalLoopSolveEqualsTheWholeGraphSolve) {
+  // Two laps; the loop joins keyframe 39 (inside the last submap, so frames
+  // 40 and 41 hang off it) to keyframe 18 one lap earlier (so keyframes
+  // 0..18 lie outside the cycle).
+  Scenario scenario;
+  scenario.num_keyframes = 42;
+  scenario.yaw_drift_rad = 0.02;
+  const std::vector<SubmapPrediction> chain = PredictChain(scenario);
+  const int lap = 21;
+  const int query_keyframe = 39;
+  const SubmapPrediction loop = Predict(scenario,
+                                        static_cast<int>(chain.size()),
+                                        {query_keyframe, query_keyframe - lap},
+                                        true,
+                                        0.0);
+  std::vector<std::vector<Eigen::Matrix4d>> results;
+  std::vector<int> optimized;
+  for (bool restrict : {true, false}) {
+    BackendOptions options;
+    options.solver.restrict_to_cycles = restrict;
+    // Tight tolerances so both runs stop at the optimum itself.
+    options.solver.relative_function_tolerance = 1e-14;
+    options.solver.absolute_function_tolerance = 0.0;
+    SubmapGraph graph(options);
+    const SubmapPrediction* query_submap = nullptr;
+    int query_frame = -1;
+    for (const SubmapPrediction& submap : chain) {
+      graph.AddSubmap(submap);
+      for (size_t f = 0; f < submap.frames.size(); ++f) {
+        if (submap.frames[f].keyframe_index == query_keyframe) {
+          query_submap = &submap;
+          query_frame = static_cast<int>(f);
+        }
+      }
+    }
+    ASSERT_NE(query_submap, nullptr);
+    ASSERT_LT(query_frame, static_cast<int>(query_submap->frames.size()) - 1);
+    const int retrieved_node = graph.NodesOfKeyframe(query_keyframe - lap)[0];
+    const GraphNode& retrieved = graph.node(retrieved_node);
+    const SubmapUpdate update = graph.AddLoopClosureSubmap(
+        loop,
+        {graph.NodeOf(query_submap->submap_index, query_frame),
+         &query_submap->frames[static_cast<size_t>(query_frame)]},
+        {retrieved_node,
+         &chain[static_cast<size_t>(retrieved.submap_index)]
+              .frames[static_cast<size_t>(retrieved.frame_index)]});
+    EXPECT_TRUE(update.solve.converged) << update.solve.termination;
+    optimized.push_back(update.solve.num_nodes_optimized);
+    results.emplace_back();
+    for (int n = 0; n < graph.num_nodes(); ++n) {
+      results.back().push_back(graph.WorldFromNode(n));
+    }
+  }
+  // The local solve touched the cycle only: keyframes 18..39 (22), the
+  // second copies of overlap keyframes 19, 23, ..., 39 (6) and the 2 LC
+  // nodes; yet every node agrees with the whole-graph solve.
+  EXPECT_EQ(optimized[0], 30);
+  EXPECT_EQ(optimized[1], static_cast<int>(results[1].size()));
+  double worst = 0.0;
+  for (size_t n = 0; n < results[0].size(); ++n) {
+    worst = std::max(worst, (results[0][n] - results[1][n]).norm());
+  }
+  std::cout << "[local vs whole-graph solve] " << optimized[0] << " of "
+            << optimized[1] << " nodes optimised; max |H_local - H_whole| "
+            << worst << "\n";
+  EXPECT_LT(worst, 1e-6);
+}
+
 TEST(SubmapGraph, OptimizeKeepsAConvergedGraph) {
   Scenario scenario;
   scenario.yaw_drift_rad = 0.02;

@@ -12,7 +12,11 @@
 //    an inter edge query node -> LC frame 0 and one LC frame 1 -> retrieved
 //    node.
 // Initial values chain along the new edges (H_b = H_a Z), so a submap without
-// a loop closure satisfies all its factors and is not re-solved.
+// a loop closure satisfies all its factors and is not re-solved. A loop
+// closure re-solves exactly, but only the 2-edge-connected part of the graph
+// that its edges close (edges on no cycle are satisfied at the optimum since
+// every factor is invariant to a common left transform); everything hanging
+// off that part follows it rigidly. Optimize() solves the whole graph.
 //
 // Usage:
 //   SubmapGraph graph(options);
@@ -68,6 +72,10 @@ struct SolverOptions {
   double skip_cost_tolerance = 1e-10;
   // Ceres threads for Jacobian evaluation and the linear solver.
   int num_threads = 1;
+  // Re-solve only the part of the graph that new edges close into cycles
+  // (the same optimum, see SubmapGraph); false: the whole graph every time,
+  // as GTSAM's batch optimiser does.
+  bool restrict_to_cycles = true;
 
   bool Check(std::string* why) const;
 };
@@ -127,7 +135,12 @@ struct SolveSummary {
   bool solved = false;  // false: skipped, the new factors were satisfied
   bool converged = false;
   int iterations = 0;
-  double initial_cost = 0.0;  // 1/2 sum of squared whitened errors
+  // Nodes in the solved problem: a loop closure re-solves only the cycles
+  // it closes (see SubmapGraph), Optimize() the whole graph.
+  int num_nodes_optimized = 0;
+  // 1/2 sum of squared whitened errors of the solved problem's factors
+  // (TotalCost() gives the whole graph's).
+  double initial_cost = 0.0;
   double final_cost = 0.0;
   double time_s = 0.0;
   std::string termination;  // reason, e.g. "skipped: no new constraint"
