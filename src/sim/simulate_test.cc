@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -165,6 +166,9 @@ TEST(RunSimulationTest, PlanarSceneDefeatsSl4PointsButNotCalibScale) {
       planar.Solve(AlignmentMethod::kCalibScale, false).ate_rmse_m;
   const double room_ate =
       room.Solve(AlignmentMethod::kCalibScale, false).ate_rmse_m;
+  std::printf("calib-scale ATE facing a wall %.4f m, in a room %.4f m\n",
+              planar_ate,
+              room_ate);
   EXPECT_LT(planar_ate, 2.0 * room_ate + 0.005)
       << planar_ate << " vs " << room_ate;
   EXPECT_LT(planar_ate, 0.05);
@@ -183,6 +187,11 @@ TEST(RunSimulationTest, LoopClosuresCutTheDriftOfALoop) {
     const SimulationResult closed =
         run.Solve(AlignmentMethod::kCalibScale, true);
     EXPECT_GT(closed.num_loops_added, 0);
+    std::printf("seed %d: ATE without loops %.4f m, with %d loops %.4f m\n",
+                static_cast<int>(seed),
+                open.ate_rmse_m,
+                closed.num_loops_added,
+                closed.ate_rmse_m);
     EXPECT_LT(closed.ate_rmse_m, 0.5 * open.ate_rmse_m)
         << "seed " << seed << ": " << closed.ate_rmse_m << " vs "
         << open.ate_rmse_m;
