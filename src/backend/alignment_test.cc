@@ -255,6 +255,27 @@ TEST(AlignOverlap, Sl4PointsModelsFocalDifferencesThatSim3Cannot) {
   EXPECT_GT(MaxTransferError(sim3.previous_from_current, pair), 1e-3);
 }
 
+TEST(AlignOverlap, Sl4PointsReportsAPlanarOverlapAsDegenerate) {
+  // The camera faces a wall: constant depth, all overlap points on a plane.
+  OverlapPair pair = MakePair(1.5, 1.0, 300.0, 300.0);
+  pair.previous.depth.setConstant(3.0f);
+  pair.current.depth.setConstant(2.0f);
+  AlignmentOptions options;
+  options.method = AlignmentMethod::kSl4Points;
+  const std::string message = Message([&] {
+    AlignOverlap(View(pair.previous, 6, 16), View(pair.current, 7, 0), options);
+  });
+  EXPECT_NE(message.find("sl4-points is degenerate"), std::string::npos)
+      << message;
+  EXPECT_NE(message.find("submap 7, frame 0"), std::string::npos) << message;
+  // calib-scale only needs the depth ratio and is unaffected.
+  options.method = AlignmentMethod::kCalibScale;
+  const OverlapAlignment calib = AlignOverlap(
+      View(pair.previous, 6, 16), View(pair.current, 7, 0), options);
+  EXPECT_NEAR(calib.scale, 1.5, 1e-6);
+  EXPECT_LT(MaxTransferError(calib.previous_from_current, pair), 1e-6);
+}
+
 // Random non-planar points and a general 3-D homography (with projective
 // part) that keeps them in front (w > 0).
 struct HomographyProblem {
