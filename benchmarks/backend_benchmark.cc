@@ -275,15 +275,19 @@ void ReportFullResolutionAlignment() {
   const SubmapPrediction a = Predict(settings, 0, first, false);
   const SubmapPrediction b = Predict(settings, 1, second, false);
   std::vector<double> seconds;
+  std::vector<double> cpu_seconds;
   for (int trial = 0; trial < 5; ++trial) {
     SubmapGraph graph;
     graph.AddSubmap(a);
+    const double cpu = CpuSeconds();
     seconds.push_back(graph.AddSubmap(b).alignment_time_s);
+    cpu_seconds.push_back(CpuSeconds() - cpu);
   }
   std::printf(
       "\nthreshold + scale estimation at 518x392 (17 frames): median %.1f ms "
-      "over 5 runs\n",
-      Summarise(seconds).median_ms);
+      "wall, %.1f ms cpu (whole AddSubmap) over 5 runs\n",
+      Summarise(seconds).median_ms,
+      Summarise(cpu_seconds).median_ms);
 }
 
 Settings Parse(int argc, char** argv) {
