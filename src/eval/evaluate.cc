@@ -1,5 +1,7 @@
 #include "vggt_slam/eval/evaluate.h"
 
+#include <array>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -24,10 +26,10 @@ std::string Fixed6(double value) {
 
 // Shortest decimal that reads back exactly, for options echoed in messages.
 std::string Number(double value) {
-  std::ostringstream out;
-  out.precision(17);
-  out << value;
-  return out.str();
+  std::array<char, 32> buffer{};
+  const auto result =
+      std::to_chars(buffer.data(), buffer.data() + buffer.size(), value);
+  return std::string(buffer.data(), result.ptr);
 }
 
 std::string AlignmentTitle(AlignmentMethod method) {
