@@ -5,5 +5,6 @@
 namespace vggt_slam::cli {
 
 int RunEvaluate(int argc, char** argv);  // tools/evaluate_command.cc
+int RunSimulate(int argc, char** argv);  // tools/simulate_command.cc
 
 }  // namespace vggt_slam::cli

@@ -19,6 +19,8 @@ struct Command {
 const std::vector<Command> kCommands = {
     {"evaluate", "ATE/RPE of a trajectory against ground truth (evo's numbers)",
      vggt_slam::cli::RunEvaluate},
+    {"simulate", "simulated VGGT submaps through the back end (tests, ablations)",
+     vggt_slam::cli::RunSimulate},
 };
 
 void PrintHelp() {
