@@ -52,6 +52,16 @@ ImageU8 ReadImage(const fs::path& path) {
     VGGT_SLAM_THROW_INPUT("cannot decode image " << path.string() << ": "
                                                  << input->geterror());
   }
+  // libjpeg only warns about a truncated file and fills the missing rows
+  // with grey; Pillow refuses it ("image file is truncated"), and so do we.
+  if (input->has_error()) {
+    const std::string message = input->geterror();
+    if (message.find("Premature end") != std::string::npos) {
+      VGGT_SLAM_THROW_INPUT("cannot decode image " << path.string()
+                                                   << ": truncated ("
+                                                   << message << ")");
+    }
+  }
   input->close();
   return image;
 }
