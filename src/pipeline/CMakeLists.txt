@@ -1,1 +1,21 @@
-# Module pipeline: see docs/architecture.md. Sources are added as the module grows.
+# Module pipeline: `vggt-slam reconstruct` (docs/pipeline.md): input listing,
+# submap assembly, the VGGT and simulator predictors, the per-submap cache,
+# orchestration and the report.
+vggt_slam_add_library(pipeline
+  SOURCES
+    image_input.cc
+    submap_assembler.cc
+    cache.cc
+  PUBLIC_DEPS
+    vggt_slam::frontend
+    vggt_slam::io
+    vggt_slam::util
+  PRIVATE_DEPS
+    nlohmann_json::nlohmann_json)
+
+vggt_slam_add_test(pipeline_image_input_test SOURCES image_input_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_submap_assembler_test SOURCES submap_assembler_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_cache_test SOURCES cache_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)

@@ -1,0 +1,97 @@
+// The per-submap cache of `vggt-slam reconstruct` (OUT/cache/, see
+// docs/pipeline.md): everything the back end and the exports need from one
+// regular submap, written atomically as soon as the submap (with its loop
+// closures) is done, so that a run can resume after a crash and give the
+// same result.
+//
+// One safetensors file per submap, submap_NNNNNN.safetensors, holding
+//   frames.F.depth / frames.F.confidence   F16 (H, W)
+//   frames.F.cam_from_world                F64 (4, 4)
+//   frames.F.intrinsics                    F64 (3, 3)
+//   descriptors                            F32 (frames, dim), when retrieval
+//   loops.J.frames.F.*                     the accepted loop pairs, as above
+// and the rest (names, stamps, loop attempts, timings) as JSON in the
+// metadata entry "record".
+//
+// Depth and confidence are stored as IEEE half floats: a relative rounding
+// error below 2^-11 (0.05 %), far below VGGT's depth error (a few percent),
+// for half the bytes of float32. The pipeline rounds every prediction with
+// ReduceForCache before using it, so a resumed run sees bit for bit what the
+// uninterrupted run saw.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "vggt_slam/frontend/retrieval.h"
+#include "vggt_slam/frontend/submap.h"
+
+namespace vggt_slam {
+
+// The largest finite IEEE half float; larger values are clamped to it.
+constexpr float kMaxHalfFloat = 65504.0f;
+
+// Rounds depth and confidence to the nearest half float (clamping to
+// +-kMaxHalfFloat) and drops the colours (the exports take them from the
+// image files). Non-finite values must have been removed before.
+void ReduceForCache(SubmapPrediction* submap);
+
+// What the pipeline knows about a frame beyond its prediction.
+struct CachedFrameInfo {
+  int input_index = -1;    // position in the run's input image list
+  int original_width = 0;  // size of the image file, pixels
+  int original_height = 0;
+};
+
+// One loop-closure candidate of a submap and what became of it (METHOD.md
+// §5).
+struct LoopAttempt {
+  int query_submap = -1;  // this submap
+  int query_frame = -1;   // frame of this submap
+  int query_keyframe = -1;
+  std::string query_image;
+  int retrieved_submap = -1;
+  int retrieved_frame = -1;
+  int retrieved_keyframe = -1;
+  std::string retrieved_image;
+  double distance = 0.0;  // descriptor L2 distance
+  double alpha = 0.0;     // match score
+  bool accepted = false;  // alpha >= match_threshold and the back end took it
+  // "accepted", or why not (alpha below the threshold, back-end refusal).
+  std::string outcome;
+  int loop_submap_index = -1;  // the loop-closure submap, when accepted
+};
+
+struct SubmapRecord {
+  SubmapPrediction prediction;              // reduced, with ReduceForCache
+  std::vector<CachedFrameInfo> frame_info;  // one per prediction frame
+  DescriptorMatrix descriptors;  // one row per frame; 0 rows without retrieval
+  std::vector<LoopAttempt> loops;
+  // The 2-frame predictions of the accepted loops, in the order of `loops`.
+  std::vector<SubmapPrediction> loop_submaps;
+  // Fallbacks taken on odd predictions (see docs/pipeline.md), one line each.
+  std::vector<std::string> fallbacks;
+  // Seconds spent computing this record in the run that wrote it.
+  double preprocess_s = 0.0;
+  double network_s = 0.0;
+  double retrieval_s = 0.0;
+  double verification_s = 0.0;
+};
+
+// cache_dir/submap_NNNNNN.safetensors
+std::filesystem::path SubmapCachePath(const std::filesystem::path& cache_dir,
+                                      int submap_index);
+
+// Writes atomically (temporary name, then rename). Throws InputError when the
+// folder is not writable.
+void WriteSubmapRecord(const std::filesystem::path& path,
+                       const SubmapRecord& record);
+
+// Throws InputError naming the file when it is missing or malformed.
+SubmapRecord ReadSubmapRecord(const std::filesystem::path& path);
+
+// Frame `frame` of the regular prediction of a cached submap, read alone.
+FramePrediction ReadCachedFrame(const std::filesystem::path& path, int frame);
+
+}  // namespace vggt_slam

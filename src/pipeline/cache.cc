@@ -1,0 +1,333 @@
+#include "vggt_slam/pipeline/cache.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/util/error.h"
+
+namespace vggt_slam {
+namespace fs = std::filesystem;
+using nlohmann::json;
+namespace {
+
+constexpr const char* kFormat = "vggt-slam-submap/1";
+
+float RoundToHalf(float value) {
+  const float clamped = std::clamp(value, -kMaxHalfFloat, kMaxHalfFloat);
+  return static_cast<float>(Eigen::half(clamped));
+}
+
+template <typename T>
+NamedTensor MakeTensor(const std::string& name,
+                       DType dtype,
+                       std::vector<int64_t> shape,
+                       const T* values,
+                       size_t count) {
+  NamedTensor tensor;
+  tensor.name = name;
+  tensor.dtype = dtype;
+  tensor.shape = std::move(shape);
+  tensor.bytes.resize(count * sizeof(T));
+  if (count > 0) std::memcpy(tensor.bytes.data(), values, count * sizeof(T));
+  return tensor;
+}
+
+NamedTensor HalfTensor(const std::string& name, const ImageF& image) {
+  std::vector<Eigen::half> halves(static_cast<size_t>(image.size()));
+  for (Eigen::Index i = 0; i < image.size(); ++i) {
+    halves[static_cast<size_t>(i)] =
+        Eigen::half(std::clamp(image.data()[i], -kMaxHalfFloat, kMaxHalfFloat));
+  }
+  return MakeTensor(name,
+                    DType::kF16,
+                    {image.rows(), image.cols()},
+                    halves.data(),
+                    halves.size());
+}
+
+void AppendFrame(const std::string& prefix,
+                 const FramePrediction& frame,
+                 std::vector<NamedTensor>* tensors) {
+  tensors->push_back(HalfTensor(prefix + "depth", frame.depth));
+  tensors->push_back(HalfTensor(prefix + "confidence", frame.confidence));
+  const Eigen::Matrix<double, 4, 4, Eigen::RowMajor> pose =
+      frame.cam_from_world.matrix();
+  tensors->push_back(MakeTensor(
+      prefix + "cam_from_world", DType::kF64, {4, 4}, pose.data(), 16));
+  const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> intrinsics =
+      frame.intrinsics;
+  tensors->push_back(MakeTensor(
+      prefix + "intrinsics", DType::kF64, {3, 3}, intrinsics.data(), 9));
+}
+
+json FrameJson(const FramePrediction& frame) {
+  return {{"keyframe_index", frame.keyframe_index},
+          {"image_name", frame.image_name},
+          {"timestamp_s", frame.timestamp_s}};
+}
+
+std::string FramePrefix(int frame) {
+  return "frames." + std::to_string(frame) + ".";
+}
+
+std::string LoopPrefix(int loop) {
+  return "loops." + std::to_string(loop) + ".";
+}
+
+[[noreturn]] void ThrowCorrupt(const fs::path& path, const std::string& what) {
+  VGGT_SLAM_THROW_INPUT("cache file " << path.string() << " is corrupt ("
+                                      << what
+                                      << "); delete it to recompute that "
+                                         "submap, or start over with "
+                                         "--overwrite 1");
+}
+
+const TensorView& Expect(const SafetensorsFile& file,
+                         const std::string& name,
+                         DType dtype,
+                         const std::vector<int64_t>& shape) {
+  if (!file.Contains(name)) ThrowCorrupt(file.path(), "no tensor " + name);
+  const TensorView& view = file.Get(name);
+  if (view.dtype != dtype) {
+    ThrowCorrupt(file.path(), name + " is not " + DTypeName(dtype));
+  }
+  bool shape_ok = view.shape.size() == shape.size();
+  for (size_t i = 0; shape_ok && i < shape.size(); ++i) {
+    shape_ok = shape[i] < 0 || view.shape[i] == shape[i];
+  }
+  if (!shape_ok) ThrowCorrupt(file.path(), name + " has the wrong shape");
+  return view;
+}
+
+ImageF ReadHalfImage(const SafetensorsFile& file, const std::string& name) {
+  const TensorView& view = Expect(file, name, DType::kF16, {-1, -1});
+  ImageF image(view.shape[0], view.shape[1]);
+  for (Eigen::Index i = 0; i < image.size(); ++i) {
+    Eigen::half value;
+    std::memcpy(&value, view.data + 2 * i, 2);
+    image.data()[i] = static_cast<float>(value);
+  }
+  return image;
+}
+
+template <int Rows, int Cols>
+Eigen::Matrix<double, Rows, Cols> ReadMatrix(const SafetensorsFile& file,
+                                             const std::string& name) {
+  const TensorView& view = Expect(file, name, DType::kF64, {Rows, Cols});
+  Eigen::Matrix<double, Rows, Cols, Eigen::RowMajor> matrix;
+  std::memcpy(matrix.data(), view.data, sizeof(double) * Rows * Cols);
+  if (!matrix.allFinite()) ThrowCorrupt(file.path(), name + " is not finite");
+  return matrix;
+}
+
+FramePrediction ReadFrame(const SafetensorsFile& file,
+                          const std::string& prefix,
+                          const json& meta) {
+  FramePrediction frame;
+  frame.keyframe_index = meta.at("keyframe_index").get<int>();
+  frame.image_name = meta.at("image_name").get<std::string>();
+  frame.timestamp_s = meta.at("timestamp_s").get<double>();
+  frame.depth = ReadHalfImage(file, prefix + "depth");
+  frame.confidence = ReadHalfImage(file, prefix + "confidence");
+  if (frame.depth.rows() != frame.confidence.rows() ||
+      frame.depth.cols() != frame.confidence.cols()) {
+    ThrowCorrupt(file.path(), prefix + "depth and confidence differ in size");
+  }
+  frame.cam_from_world.matrix() =
+      ReadMatrix<4, 4>(file, prefix + "cam_from_world");
+  frame.intrinsics = ReadMatrix<3, 3>(file, prefix + "intrinsics");
+  return frame;
+}
+
+json ReadRecordJson(const SafetensorsFile& file) {
+  const auto found = file.metadata().find("record");
+  if (found == file.metadata().end()) ThrowCorrupt(file.path(), "no record");
+  json record = json::parse(found->second, nullptr, false);
+  if (record.is_discarded() || !record.is_object() ||
+      record.value("format", "") != kFormat) {
+    ThrowCorrupt(file.path(), "unreadable record");
+  }
+  return record;
+}
+
+}  // namespace
+
+void ReduceForCache(SubmapPrediction* submap) {
+  for (FramePrediction& frame : submap->frames) {
+    for (ImageF* image : {&frame.depth, &frame.confidence}) {
+      for (Eigen::Index i = 0; i < image->size(); ++i) {
+        VGGT_SLAM_CHECK(std::isfinite(image->data()[i]),
+                        "non-finite value reached the cache");
+        image->data()[i] = RoundToHalf(image->data()[i]);
+      }
+    }
+    frame.rgb.clear();
+    frame.rgb.shrink_to_fit();
+  }
+}
+
+fs::path SubmapCachePath(const fs::path& cache_dir, int submap_index) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "submap_%06d.safetensors", submap_index);
+  return cache_dir / name;
+}
+
+void WriteSubmapRecord(const fs::path& path, const SubmapRecord& record) {
+  const SubmapPrediction& prediction = record.prediction;
+  VGGT_SLAM_CHECK(record.frame_info.size() == prediction.frames.size(),
+                  "frame info does not match the prediction");
+  std::vector<NamedTensor> tensors;
+  json frames = json::array();
+  for (size_t f = 0; f < prediction.frames.size(); ++f) {
+    const FramePrediction& frame = prediction.frames[f];
+    AppendFrame(FramePrefix(static_cast<int>(f)), frame, &tensors);
+    json meta = FrameJson(frame);
+    meta["input_index"] = record.frame_info[f].input_index;
+    meta["original_width"] = record.frame_info[f].original_width;
+    meta["original_height"] = record.frame_info[f].original_height;
+    frames.push_back(meta);
+  }
+  if (record.descriptors.rows() > 0) {
+    tensors.push_back(
+        MakeTensor("descriptors",
+                   DType::kF32,
+                   {record.descriptors.rows(), record.descriptors.cols()},
+                   record.descriptors.data(),
+                   static_cast<size_t>(record.descriptors.size())));
+  }
+  json loops = json::array();
+  for (const LoopAttempt& loop : record.loops) {
+    loops.push_back({{"query_submap", loop.query_submap},
+                     {"query_frame", loop.query_frame},
+                     {"query_keyframe", loop.query_keyframe},
+                     {"query_image", loop.query_image},
+                     {"retrieved_submap", loop.retrieved_submap},
+                     {"retrieved_frame", loop.retrieved_frame},
+                     {"retrieved_keyframe", loop.retrieved_keyframe},
+                     {"retrieved_image", loop.retrieved_image},
+                     {"distance", loop.distance},
+                     {"alpha", loop.alpha},
+                     {"accepted", loop.accepted},
+                     {"outcome", loop.outcome},
+                     {"loop_submap_index", loop.loop_submap_index}});
+  }
+  json loop_submaps = json::array();
+  for (size_t j = 0; j < record.loop_submaps.size(); ++j) {
+    const SubmapPrediction& loop = record.loop_submaps[j];
+    json loop_frames = json::array();
+    for (size_t f = 0; f < loop.frames.size(); ++f) {
+      AppendFrame(
+          LoopPrefix(static_cast<int>(j)) + FramePrefix(static_cast<int>(f)),
+          loop.frames[f],
+          &tensors);
+      loop_frames.push_back(FrameJson(loop.frames[f]));
+    }
+    loop_submaps.push_back(
+        {{"submap_index", loop.submap_index}, {"frames", loop_frames}});
+  }
+  const json meta = {{"format", kFormat},
+                     {"submap_index", prediction.submap_index},
+                     {"frames", frames},
+                     {"descriptor_dim", record.descriptors.cols()},
+                     {"loops", loops},
+                     {"loop_submaps", loop_submaps},
+                     {"fallbacks", record.fallbacks},
+                     {"timings",
+                      {{"preprocess_s", record.preprocess_s},
+                       {"network_s", record.network_s},
+                       {"retrieval_s", record.retrieval_s},
+                       {"verification_s", record.verification_s}}}};
+  WriteSafetensors(path, tensors, {{"record", meta.dump()}});
+}
+
+SubmapRecord ReadSubmapRecord(const fs::path& path) {
+  const std::shared_ptr<const SafetensorsFile> file =
+      SafetensorsFile::Open(path);
+  const json meta = ReadRecordJson(*file);
+  SubmapRecord record;
+  try {
+    record.prediction.submap_index = meta.at("submap_index").get<int>();
+    const json& frames = meta.at("frames");
+    for (size_t f = 0; f < frames.size(); ++f) {
+      record.prediction.frames.push_back(
+          ReadFrame(*file, FramePrefix(static_cast<int>(f)), frames[f]));
+      CachedFrameInfo info;
+      info.input_index = frames[f].at("input_index").get<int>();
+      info.original_width = frames[f].at("original_width").get<int>();
+      info.original_height = frames[f].at("original_height").get<int>();
+      record.frame_info.push_back(info);
+    }
+    const int64_t dim = meta.at("descriptor_dim").get<int64_t>();
+    if (file->Contains("descriptors")) {
+      const TensorView& view =
+          Expect(*file,
+                 "descriptors",
+                 DType::kF32,
+                 {static_cast<int64_t>(frames.size()), dim});
+      record.descriptors.resize(view.shape[0], view.shape[1]);
+      std::memcpy(record.descriptors.data(), view.data, view.num_bytes);
+    }
+    for (const json& loop : meta.at("loops")) {
+      LoopAttempt attempt;
+      attempt.query_submap = loop.at("query_submap").get<int>();
+      attempt.query_frame = loop.at("query_frame").get<int>();
+      attempt.query_keyframe = loop.at("query_keyframe").get<int>();
+      attempt.query_image = loop.at("query_image").get<std::string>();
+      attempt.retrieved_submap = loop.at("retrieved_submap").get<int>();
+      attempt.retrieved_frame = loop.at("retrieved_frame").get<int>();
+      attempt.retrieved_keyframe = loop.at("retrieved_keyframe").get<int>();
+      attempt.retrieved_image = loop.at("retrieved_image").get<std::string>();
+      attempt.distance = loop.at("distance").get<double>();
+      attempt.alpha = loop.at("alpha").get<double>();
+      attempt.accepted = loop.at("accepted").get<bool>();
+      attempt.outcome = loop.at("outcome").get<std::string>();
+      attempt.loop_submap_index = loop.at("loop_submap_index").get<int>();
+      record.loops.push_back(attempt);
+    }
+    const json& loop_submaps = meta.at("loop_submaps");
+    for (size_t j = 0; j < loop_submaps.size(); ++j) {
+      SubmapPrediction loop;
+      loop.submap_index = loop_submaps[j].at("submap_index").get<int>();
+      loop.is_loop_closure = true;
+      const json& loop_frames = loop_submaps[j].at("frames");
+      for (size_t f = 0; f < loop_frames.size(); ++f) {
+        loop.frames.push_back(ReadFrame(
+            *file,
+            LoopPrefix(static_cast<int>(j)) + FramePrefix(static_cast<int>(f)),
+            loop_frames[f]));
+      }
+      record.loop_submaps.push_back(std::move(loop));
+    }
+    record.fallbacks = meta.at("fallbacks").get<std::vector<std::string>>();
+    const json& timings = meta.at("timings");
+    record.preprocess_s = timings.at("preprocess_s").get<double>();
+    record.network_s = timings.at("network_s").get<double>();
+    record.retrieval_s = timings.at("retrieval_s").get<double>();
+    record.verification_s = timings.at("verification_s").get<double>();
+  } catch (const json::exception& error) {
+    ThrowCorrupt(path, error.what());
+  }
+  return record;
+}
+
+FramePrediction ReadCachedFrame(const fs::path& path, int frame) {
+  const std::shared_ptr<const SafetensorsFile> file =
+      SafetensorsFile::Open(path);
+  const json meta = ReadRecordJson(*file);
+  try {
+    const json& frames = meta.at("frames");
+    if (frame < 0 || frame >= static_cast<int>(frames.size())) {
+      ThrowCorrupt(path, "no frame " + std::to_string(frame));
+    }
+    return ReadFrame(*file, FramePrefix(frame), frames[frame]);
+  } catch (const json::exception& error) {
+    ThrowCorrupt(path, error.what());
+  }
+}
+
+}  // namespace vggt_slam
