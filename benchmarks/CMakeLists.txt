@@ -14,5 +14,10 @@ endfunction()
 vggt_slam_add_benchmark(export_benchmark SOURCES export_benchmark.cc DEPS vggt_slam::io)
 vggt_slam_add_benchmark(retrieval_benchmark SOURCES retrieval_benchmark.cc DEPS vggt_slam::frontend)
 vggt_slam_add_benchmark(evaluate_benchmark SOURCES evaluate_benchmark.cc DEPS vggt_slam::eval)
-# Not a Google Benchmark: one growing graph per configuration.
+# Not a Google Benchmark: one long run per case, each in a child process.
+vggt_slam_add_benchmark(vggt_benchmark SOURCES vggt_benchmark.cc DEPS vggt_slam::nn torch)
+target_include_directories(vggt_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
+vggt_slam_add_benchmark(salad_benchmark SOURCES salad_benchmark.cc DEPS vggt_slam::nn torch)
+target_include_directories(salad_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
+# Not a Google Benchmark either: one growing graph per configuration.
 vggt_slam_add_benchmark(backend_benchmark SOURCES backend_benchmark.cc DEPS vggt_slam::backend)

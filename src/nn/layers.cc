@@ -1,5 +1,9 @@
 #include "layers.h"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <atomic>
 
 #include "vggt_slam/util/logging.h"
@@ -13,6 +17,16 @@ void WarnExplicitAttentionOnce() {
                " has no scaled_dot_product_attention; using the explicit, "
                "query-chunked attention (slower, same result)");
   }
+}
+
+void KeepTensorBuffersOnHeap() {
+#if defined(__GLIBC__)
+  static std::atomic<bool> done{false};
+  if (!done.exchange(true)) {
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);  // glibc's maximum
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  }
+#endif
 }
 
 void Scope::Add(const std::string& name,

@@ -23,15 +23,25 @@ inline constexpr bool kHasFusedAttention = false;
 #endif
 
 // Bytes of attention scores the explicit fallback may hold per query chunk.
-inline constexpr int64_t kAttentionScoreBudgetBytes = int64_t{256} << 20;
+// Kept below glibc's largest mmap threshold (32 MiB) so that the chunks are
+// recycled from the heap: fresh mmap'ed buffers of a few hundred MiB per
+// chunk cost more in page faults than the matmuls themselves.
+inline constexpr int64_t kAttentionScoreBudgetBytes = int64_t{16} << 20;
 
 // Warns once per process that the slower explicit attention is in use.
 void WarnExplicitAttentionOnce();
 
+// Makes glibc's malloc keep tensor-sized buffers (up to 32 MiB) on the heap
+// and not return freed memory below 1 GiB to the system, once per process.
+// By default every buffer above 128 KiB is a fresh mmap that the kernel must
+// zero-fill on first touch; measured here, that page-fault traffic cost more
+// CPU time than the network itself (tiny model: 84 s -> 14 s). No-op on
+// other C libraries.
+void KeepTensorBuffersOnHeap();
+
 // softmax(q k^T / sqrt(head_dim)) v over the last two dims of
 // (batch, heads, tokens, head_dim) tensors, computed the way the reference
 // generated its fixtures on torch 1.13: (q * d^-0.5) @ k^T, softmax, @ v.
-// Low-precision inputs take the softmax in float32.
 inline at::Tensor ExplicitAttention(const at::Tensor& q,
                                     const at::Tensor& k,
                                     const at::Tensor& v) {
@@ -43,12 +53,10 @@ inline at::Tensor ExplicitAttention(const at::Tensor& q,
   const int64_t chunk = std::max<int64_t>(
       1, kAttentionScoreBudgetBytes / std::max<int64_t>(bytes_per_query, 1));
   auto attend = [&](const at::Tensor& q_part) {
-    at::Tensor scores = at::matmul(q_part * scale, k_t);
-    if (scores.scalar_type() == at::kFloat) {
-      return at::matmul(at::softmax(scores, -1), v);
-    }
-    return at::matmul(at::softmax(scores, -1, at::kFloat).to(v.scalar_type()),
-                      v);
+    // For bf16/fp16 the CPU and CUDA softmax kernels accumulate in float32
+    // internally; keeping the scores in the low-precision dtype avoids
+    // float32 copies of the largest tensor of the whole network.
+    return at::matmul(at::softmax(at::matmul(q_part * scale, k_t), -1), v);
   };
   if (chunk >= num_queries) return attend(q);
   std::vector<at::Tensor> parts;

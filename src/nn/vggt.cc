@@ -99,6 +99,7 @@ VggtPredictor::VggtPredictor(const VggtOptions& options)
   }
   impl.weights_path = ResolveVggtWeights(options.model_path, impl.config);
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
+  nn::KeepTensorBuffersOnHeap();
   const nn::TorchPlacement placement =
       nn::ResolvePlacement(options.device, options.precision);
   impl.device = placement.device;

@@ -85,5 +85,28 @@ TEST(VitTest, DeclaresDinoKeysInStateDictOrder) {
   EXPECT_EQ(plain[2].name, "mask_token");
 }
 
+TEST(VitTest, PosEmbeddingResizeForms) {
+  c10::InferenceMode guard;
+  ParamList params;
+  VitConfig config = TinyDinoConfig();
+  config.num_register_tokens = 0;
+  config.interpolate_antialias = false;
+  config.interpolate_offset = 0.1;  // SALAD's DINOv2 ViT-B/14 settings
+  VisionTransformer vit(Scope(&params, ""), config);
+  InitRandomWeights(
+      params, 3, 1.0, [](const ParamSlot&) { return Placement{}; });
+  // A square input of the training size uses the stored table as is.
+  const at::Tensor table = vit.InterpolatePosEncoding(518, 518);
+  EXPECT_EQ(table.data_ptr(), params[1].tensor->data_ptr());
+  // Scale factors (16 + 0.1) / 37 give a 16 x 16 grid for 224 x 224 input;
+  // the class embedding is kept as is.
+  const at::Tensor resized = vit.InterpolatePosEncoding(224, 224);
+  EXPECT_EQ(resized.sizes(), (std::vector<int64_t>{1, 1 + 16 * 16, 64}));
+  EXPECT_TRUE(at::equal(resized.select(1, 0), table.select(1, 0)));
+  const VitFeatures out = vit.ForwardFeatures(at::randn({2, 3, 224, 224}));
+  EXPECT_EQ(out.patch_tokens.sizes(), (std::vector<int64_t>{2, 256, 64}));
+  EXPECT_EQ(out.register_tokens.size(1), 0);
+}
+
 }  // namespace
 }  // namespace vggt_slam::nn

@@ -118,12 +118,12 @@ LoadStats LoadCheckpoint(const ParamList& params,
         reinterpret_cast<uintptr_t>(data) % DTypeSize(view.dtype) == 0;
     ++stats.num_tensors;
     if (file_type == target.dtype && target.device.is_cpu() && aligned) {
-      // The deleter owns a reference to the mapping, so the view outlives
-      // neither the file nor the mapping.
+      // The deleter holds a reference to the file, so the mapping lives as
+      // long as any view into it.
       *slot.tensor = at::from_blob(
           data,
           view.shape,
-          [keep_alive = file](void*) {},
+          [keep_alive = file](void*) mutable { keep_alive.reset(); },
           at::TensorOptions().dtype(file_type));
       ++stats.num_zero_copy;
       continue;

@@ -68,7 +68,8 @@ class VggtPredictor {
  public:
   // Loads the config and the checkpoint (validated key by key, zero-copy
   // where the dtype matches). Throws InputError for a bad config, a missing
-  // or mismatching checkpoint, or an unavailable device.
+  // or mismatching checkpoint, or an unavailable device. Also tunes glibc's
+  // malloc for large tensors, once per process (see torch_compat.h).
   explicit VggtPredictor(const VggtOptions& options);
   ~VggtPredictor();
 

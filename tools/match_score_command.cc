@@ -1,0 +1,43 @@
+// vggt-slam match_score: the loop-closure match score alpha of two images.
+// See docs/cli.md.
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "cli.h"
+#include "commands.h"
+#include "vggt_flags.h"
+#include "vggt_slam/io/image.h"
+#include "vggt_slam/nn/vggt.h"
+
+namespace vggt_slam::cli {
+
+int RunMatchScore(int argc, char** argv) {
+  auto app = MakeApp("match_score",
+                     "Loop-closure match score alpha of two images from "
+                     "VGGT's global attention (METHOD.md section 5)");
+  ModelFlags model;
+  model.Add(*app);
+  std::string image1;
+  std::string image2;
+  int layer = 22;
+  app->add_option("--image1", image1, "Query image (frame 0)")->required();
+  app->add_option("--image2", image2, "Retrieved image (frame 1)")->required();
+  app->add_option("--layer",
+                  layer,
+                  "Global attention block (0-based) whose q/k are used")
+      ->check(CLI::NonNegativeNumber);
+  if (int rc = Parse(*app, argc, argv); rc >= 0) return rc;
+  return RunGuarded("match_score", [&] {
+    const ImageBatch pair =
+        PreprocessImages({ReadImage(image1), ReadImage(image2)});
+    const VggtPredictor predictor(model.Options());
+    const VggtPredictor::MatchResult result = predictor.Match(pair, layer);
+    std::cout << "layer " << layer << "\n";
+    std::cout.precision(17);
+    std::cout << "alpha " << result.score.alpha << "\n";
+    return kExitOk;
+  });
+}
+
+}  // namespace vggt_slam::cli
