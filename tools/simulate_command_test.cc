@@ -38,39 +38,43 @@ double EvaluatedAte(const std::string& groundtruth_arguments,
 
 // Acceptance 2: with --noise none every alignment recovers each of the six
 // genuine fr1 trajectories exactly (the synthetic room is not planar).
-TEST(SimulateCommandTest, NoiseFreeRecoversTheSixFr1Trajectories) {
-  for (const char* sequence : {"360", "desk", "floor", "plant", "rpy", "xyz"}) {
-    const fs::path groundtruth = testing::SharedPath(
-        std::string("data/tum_fr1/rgbd_dataset_freiburg1_") + sequence +
-        "/groundtruth.txt");
-    for (const char* alignment : {"calib-scale", "sim3", "sl4-points"}) {
-      const fs::path out = testing::MakeTempDir("simulate_fr1");
-      const testing::CommandResult run =
-          Cli("simulate --trajectory_path " + Quoted(groundtruth) +
-              " --output_path " + Quoted(out) + " --noise none --alignment " +
-              alignment + " --submap_size 32 --overwrite 1");
-      ASSERT_EQ(run.exit_code, 0)
-          << sequence << " " << alignment << ": " << run.err;
-      const double ate =
-          EvaluatedAte("--groundtruth_path " + Quoted(groundtruth),
-                       out / "trajectory_tum.txt");
-      EXPECT_LT(ate, 1e-6) << sequence << " " << alignment;
-      const nlohmann::json report = ReadJson(out / "report.json");
-      // One estimated pose per keyframe, all of them evaluated.
-      const Trajectory estimate = ReadTumTrajectory(out / "trajectory_tum.txt");
-      EXPECT_EQ(static_cast<int>(estimate.size()),
-                report["counts"]["keyframes"].get<int>());
-      EXPECT_GT(estimate.size(), 20u) << sequence;
-      std::printf("fr1/%s %s: %zu keyframes, %d loops, ATE %.3g m\n",
-                  sequence,
-                  alignment,
-                  estimate.size(),
-                  report["counts"]["loops_added"].get<int>(),
-                  ate);
-      fs::remove_all(out);
-    }
+class SimulateFr1Test : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SimulateFr1Test, NoiseFreeRecoversTheTrajectory) {
+  const std::string sequence = GetParam();
+  const fs::path groundtruth = testing::SharedPath(
+      "data/tum_fr1/rgbd_dataset_freiburg1_" + sequence + "/groundtruth.txt");
+  for (const char* alignment : {"calib-scale", "sim3", "sl4-points"}) {
+    const fs::path out = testing::MakeTempDir("simulate_fr1");
+    const testing::CommandResult run =
+        Cli("simulate --trajectory_path " + Quoted(groundtruth) +
+            " --output_path " + Quoted(out) + " --noise none --alignment " +
+            alignment + " --submap_size 32 --overwrite 1");
+    ASSERT_EQ(run.exit_code, 0)
+        << sequence << " " << alignment << ": " << run.err;
+    const double ate = EvaluatedAte("--groundtruth_path " + Quoted(groundtruth),
+                                    out / "trajectory_tum.txt");
+    EXPECT_LT(ate, 1e-6) << sequence << " " << alignment;
+    const nlohmann::json report = ReadJson(out / "report.json");
+    // One estimated pose per keyframe, all of them evaluated.
+    const Trajectory estimate = ReadTumTrajectory(out / "trajectory_tum.txt");
+    EXPECT_EQ(static_cast<int>(estimate.size()),
+              report["counts"]["keyframes"].get<int>());
+    EXPECT_GT(estimate.size(), 20u) << sequence;
+    std::printf("fr1/%s %s: %zu keyframes, %d loops, ATE %.3g m\n",
+                sequence.c_str(),
+                alignment,
+                estimate.size(),
+                report["counts"]["loops_added"].get<int>(),
+                ate);
+    fs::remove_all(out);
   }
 }
+
+INSTANTIATE_TEST_SUITE_P(
+    SixSequences,
+    SimulateFr1Test,
+    ::testing::Values("360", "desk", "floor", "plant", "rpy", "xyz"));
 
 TEST(SimulateCommandTest, SevenScenesRunsOnRealDepthAndImages) {
   const fs::path dataset = testing::SharedPath("data/sevenscenes_redkitchen");

@@ -6,12 +6,20 @@ vggt_slam_add_library(pipeline
     image_input.cc
     submap_assembler.cc
     cache.cc
+    vggt_submap_predictor.cc
+    sim_predictor.cc
+    reconstruct.cc
+    report.cc
   PUBLIC_DEPS
+    vggt_slam::backend
     vggt_slam::frontend
     vggt_slam::io
+    vggt_slam::nn
+    vggt_slam::sim
     vggt_slam::util
   PRIVATE_DEPS
-    nlohmann_json::nlohmann_json)
+    nlohmann_json::nlohmann_json
+    opencv_imgproc)
 
 vggt_slam_add_test(pipeline_image_input_test SOURCES image_input_test.cc
   DEPS vggt_slam::pipeline LABELS unit)

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# Per-stage time per keyframe of `vggt-slam reconstruct` (issue 6,
+# acceptance 5) on the shared 7-Scenes colour frames, from each run's
+# report.json:
+#   sim   the submap simulator as predictor (everything but the network is
+#         real: decoding, keyframes, graph, retrieval database, cache, export)
+#   tiny  the tiny random-weight VGGT and SALAD test networks on CPU
+# and, with FULL=1, the full-size VGGT-1B (random weights) in bf16 on one
+# 17-frame submap through benchmarks/vggt_benchmark (minutes on a CPU), to
+# compare the pipeline's own cost with the network's at full size.
+# Prints a markdown table and writes it to $OUT/table.md.
+#
+#   benchmarks/pipeline_benchmark.sh
+#   FULL=1 THREADS=2 benchmarks/pipeline_benchmark.sh
+#
+# Environment: BUILD (build folder), DATA (the 7-Scenes folder), OUT (work
+# folder), TINY_IMAGES (images of the tiny run, stride 5), THREADS (libtorch
+# threads, 0: its default), FULL (1: also the full-size network).
+set -euo pipefail
+
+ROOT=$(cd "$(dirname "$0")/.." && pwd)
+BUILD=${BUILD:-$ROOT/build}
+BIN=$BUILD/tools/vggt-slam
+DATA=${DATA:-$ROOT/../shared/data/sevenscenes_redkitchen}
+FIXTURES=${FIXTURES:-$ROOT/../shared/fixtures}
+OUT=${OUT:-$BUILD/pipeline_benchmark}
+TINY_IMAGES=${TINY_IMAGES:-40}
+THREADS=${THREADS:-0}
+FULL=${FULL:-0}
+
+[[ -x "$BIN" ]] || { echo "pipeline_benchmark.sh: no executable at $BIN (set BUILD)" >&2; exit 1; }
+rm -rf "$OUT"
+mkdir -p "$OUT/images"
+ln -s "$DATA"/frame-*.color.jpg "$OUT/images/"
+
+"$BIN" reconstruct --quiet --image_path "$OUT/images" --output_path "$OUT/sim" \
+  --predictor sim --sim_dataset_path "$DATA" --sim_noise vggt \
+  --submap_size 6 --max_loops 3 --match_threshold 0.3
+"$BIN" reconstruct --quiet --image_path "$OUT/images" --output_path "$OUT/tiny" \
+  --model_config "$ROOT/models/configs/vggt-tiny-test.json" \
+  --model_path "$FIXTURES/vggt/vggt_tiny.weights.safetensors" \
+  --retrieval_model_config "$ROOT/models/configs/salad-tiny-test.json" \
+  --retrieval_model_path "$FIXTURES/salad/salad_vpr_tiny.weights.safetensors" \
+  --device cpu --precision fp32 --num_threads "$THREADS" \
+  --image_stride 5 --max_image_count "$TINY_IMAGES" --submap_size 4
+
+full_seconds=""
+if [[ "$FULL" == 1 ]]; then
+  [[ -x "$BUILD/benchmarks/vggt_benchmark" ]] || { echo "pipeline_benchmark.sh: build vggt_benchmark first" >&2; exit 1; }
+  "$BUILD/benchmarks/vggt_benchmark" --frames 17 --precisions bf16 --height 392 \
+    --threads "$THREADS" | tee "$OUT/vggt_1b.txt"
+  full_seconds=$OUT/vggt_1b.txt
+fi
+
+python3 - "$OUT" "$full_seconds" <<'EOF' | tee "$OUT/table.md"
+import json, os, re, sys
+out, full = sys.argv[1], sys.argv[2]
+runs = {name: json.load(open(os.path.join(out, name, "report.json"))) for name in ("sim", "tiny")}
+stages = ["image_reading", "keyframe_selection", "preprocessing", "network", "retrieval",
+          "verification", "optimisation", "cache", "export", "total"]
+print("| stage (ms per keyframe) | simulator | tiny VGGT + SALAD |")
+print("|---|---:|---:|")
+for stage in stages:
+    cells = ["%.1f" % (1000 * runs[name]["timings"]["per_keyframe_s"][stage]) for name in runs]
+    print("| %s | %s |" % (stage, " | ".join(cells)))
+for name, run in runs.items():
+    c = run["counts"]
+    print("\n%s: %d images, %d keyframes, %d submaps, %d/%d loops accepted, peak RSS %.2f GiB, cache %.1f MB (%s)"
+          % (name, c["images"], c["keyframes"], c["submaps"], c["loops_accepted"], c["loop_candidates"],
+             run["memory"]["peak_rss_bytes"] / 2**30, run["memory"]["cache_bytes"] / 1e6, run["predictor"]))
+if full:
+    text = open(full).read()
+    print("\nVGGT-1B bf16, 17 frames (benchmarks/vggt_benchmark):\n\n" + text)
+EOF

@@ -1,0 +1,174 @@
+// `vggt-slam reconstruct`: the whole method (METHOD.md §1) on a folder of
+// images, streamed submap by submap:
+//
+//   images ─► keyframes (§2) ─► submaps with overlap (§3) ─► predictor
+//     ─► graph + Levenberg-Marquardt after every submap (§4)
+//     ─► retrieval ─► 2-frame match score ─► loop-closure submap (§5)
+//     ─► cache (OUT/cache/) ─► global reconstruction (§6) ─► exports + report
+//
+// docs/pipeline.md describes the stages, the fallbacks, the cache and resume.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "vggt_slam/backend/submap_graph.h"
+#include "vggt_slam/frontend/keyframes.h"
+#include "vggt_slam/frontend/retrieval.h"
+#include "vggt_slam/frontend/submap_predictor.h"
+#include "vggt_slam/io/export.h"
+#include "vggt_slam/nn/vggt.h"
+#include "vggt_slam/pipeline/cache.h"
+#include "vggt_slam/pipeline/image_input.h"
+#include "vggt_slam/pipeline/sim_predictor.h"
+
+namespace vggt_slam {
+
+enum class CameraModel {
+  kAuto,   // the network's intrinsics
+  kKnown,  // the user's (--intrinsics), fixed in inter edges and outputs
+};
+// "auto" | "known"; throws InputError naming --camera_model otherwise.
+CameraModel ParseCameraModel(const std::string& name);
+const char* CameraModelName(CameraModel model);
+
+// Parses "fx,fy,cx,cy" (pixels of the original images, COLMAP's convention:
+// the centre of the upper-left pixel is at (0.5, 0.5)). Throws InputError
+// naming --intrinsics unless there are four finite numbers with fx, fy > 0.
+std::array<double, 4> ParseIntrinsics(const std::string& text);
+
+enum class PredictorKind {
+  kVggt,  // the network (--model_path, --model_config)
+  kSim,   // the submap simulator on an RGB-D dataset (tests, benchmarks)
+};
+PredictorKind ParsePredictorKind(const std::string& name);
+const char* PredictorKindName(PredictorKind kind);
+
+struct ReconstructOptions {
+  // Input folder (images, or a TUM dataset folder with rgb.txt).
+  std::filesystem::path image_path;
+  // Output folder (sparse/0, dense/points.ply, trajectory, report, cache).
+  std::filesystem::path output_path;
+  // --image_stride, --max_image_count.
+  ImageInputOptions input;
+  // Keyframe selection (METHOD.md §2; --min_disparity).
+  KeyframeSelectorOptions keyframes;
+  // New keyframes per submap (METHOD.md §3).
+  int submap_size = 16;
+  // Graph: --alignment, --conf_threshold (backend.conf_threshold_percent).
+  BackendOptions backend;
+  // Retrieval: --lc_threshold, --max_loops.
+  RetrievalOptions retrieval;
+  // A loop candidate is accepted when its match score is at least this.
+  double match_threshold = 0.85;
+  // Global-attention block of the match score (METHOD.md §5).
+  int match_layer = 22;
+  // --camera_model and --intrinsics (fx, fy, cx, cy in original pixels).
+  CameraModel camera_model = CameraModel::kAuto;
+  std::array<double, 4> intrinsics = {0.0, 0.0, 0.0, 0.0};
+  // Exports: --output_type, --export_mvs, --voxel_size, --overwrite.
+  ExportOptions exports;
+  // Continue from the cached submaps of an earlier run into output_path.
+  bool resume = false;
+  // Which predictor runs the submaps.
+  PredictorKind predictor = PredictorKind::kVggt;
+  // The network (kVggt).
+  VggtOptions vggt;
+  // SALAD checkpoint for retrieval; empty: loop closure is off (kVggt).
+  std::filesystem::path retrieval_model_path;
+  // SALAD config JSON; empty: the built-in salad-dinov2-b14.
+  std::filesystem::path retrieval_model_config;
+  // The simulator (kSim; it also supplies ground-truth descriptors).
+  SimPredictorOptions sim;
+
+  bool Check(std::string* why) const;
+};
+
+// Wall-clock seconds per stage, summed over the run.
+struct StageTimings {
+  double image_reading_s = 0.0;       // decoding the input images
+  double keyframe_selection_s = 0.0;  // grey conversion and optical flow
+  double preprocessing_s = 0.0;       // network input preparation
+  double network_s = 0.0;             // submap predictions
+  double retrieval_s = 0.0;           // descriptors and database search
+  double verification_s = 0.0;        // match scores and loop-pair predictions
+  double optimisation_s = 0.0;        // graph edges and Levenberg-Marquardt
+  double cache_s = 0.0;               // writing and reading OUT/cache
+  double export_s = 0.0;              // global reconstruction and exports
+  double total_s = 0.0;
+};
+
+// What happened to one regular submap.
+struct SubmapSummary {
+  int submap_index = -1;
+  int first_keyframe = -1;
+  int last_keyframe = -1;
+  int num_frames = 0;
+  bool from_cache = false;  // replayed from OUT/cache by --resume
+  // Inter edge (none for submap 0): relative scale and the pixels used.
+  double scale = 1.0;
+  std::string scale_pixels;
+  int scale_num_pixels = 0;
+  float confidence_threshold = 0.0f;
+  SolveSummary solve;                     // after adding the submap
+  std::vector<SolveSummary> loop_solves;  // after each accepted loop
+  std::vector<std::string> fallbacks;
+  double predictor_s =
+      0.0;                 // preprocessing + network (of the run that made it)
+  size_t cache_bytes = 0;  // its cache file
+};
+
+struct ReconstructResult {
+  std::string predictor;  // Describe() of the predictor
+  std::string retrieval;  // of the descriptor extractor, or why it is off
+  int num_listed = 0;     // images found before stride and count limit
+  int num_images = 0;     // images to read
+  int num_non_images = 0;
+  std::vector<std::string> unreadable;  // "file: reason"
+  int num_frames_read = 0;              // decoded successfully (this run)
+  int num_keyframes = 0;
+  int num_submaps = 0;
+  int num_resumed_submaps = 0;
+  std::vector<LoopAttempt> loops;  // every candidate, in order
+  int num_loops_accepted = 0;
+  int num_nodes = 0;
+  int num_edges = 0;
+  double final_cost = 0.0;
+  std::vector<SubmapSummary> submaps;
+  ExportSummary exports;
+  StageTimings timings;
+  size_t peak_rss_bytes = 0;  // VmHWM at the end
+  size_t cache_bytes = 0;     // all cache files
+};
+
+// Cleans a prediction in place so that nothing non-finite or degenerate
+// reaches the back end: a non-finite depth or confidence becomes 0 (a pixel
+// never used), a non-finite or non-positive focal length the grid width, a
+// non-finite pose the previous frame's (frame 0: the identity). Appends one
+// line per repair kind to `fallbacks`.
+void RepairPrediction(SubmapPrediction* submap,
+                      std::vector<std::string>* fallbacks);
+
+// --intrinsics on the network grid of a frame: from original pixels (COLMAP
+// convention) to grid pixels with centres at integers (io/network_grid.h).
+Eigen::Matrix3d KnownIntrinsicsOnGrid(const std::array<double, 4>& intrinsics,
+                                      int original_width,
+                                      int original_height,
+                                      int grid_width,
+                                      int grid_height);
+
+// Runs everything with the predictor and retrieval the options name, writes
+// the outputs and OUT/report.json. Throws InputError (one line naming the
+// file or option) for bad input.
+ReconstructResult Reconstruct(const ReconstructOptions& options);
+
+// The same with a given predictor and optional descriptor extractor (nullptr:
+// no loop closure); `retrieval_note` is reported when extractor is null.
+ReconstructResult RunReconstruction(const ReconstructOptions& options,
+                                    SubmapPredictor& predictor,
+                                    DescriptorExtractor* extractor,
+                                    const std::string& retrieval_note);
+
+}  // namespace vggt_slam

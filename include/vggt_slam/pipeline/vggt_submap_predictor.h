@@ -1,0 +1,46 @@
+// VGGT behind the pipeline's SubmapPredictor interface (METHOD.md §3, §5).
+//
+// Each image is preprocessed alone in "crop" mode (width 518, height a
+// multiple of 14, centre-cropped to 518). When the frames of one submap end up
+// with different heights (images of different aspect ratios), they are padded
+// with white to the tallest, top and bottom equally, as VGGT's reference
+// loader does, and every frame's outputs are cropped back to its own grid
+// (its principal point shifted by the padding), so that each frame keeps the
+// grid io/network_grid.h expects for its image size. The outputs are passed
+// on as the network gives them (rotations re-orthonormalised in double); the
+// pipeline repairs odd values (reconstruct.h RepairPrediction).
+#pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "vggt_slam/frontend/submap_predictor.h"
+#include "vggt_slam/nn/vggt.h"
+
+namespace vggt_slam {
+
+class VggtSubmapPredictor : public SubmapPredictor {
+ public:
+  // Loads the network (VggtPredictor). `match_layer` is the global block of
+  // the match score. Throws InputError for bad weights, config or device, or
+  // a layer the network does not have.
+  VggtSubmapPredictor(const VggtOptions& options, int match_layer);
+  ~VggtSubmapPredictor() override;
+
+  std::string Describe() const override;
+  SubmapPrediction PredictSubmap(
+      const std::vector<const KeyframeImage*>& frames,
+      int submap_index,
+      bool is_loop_closure,
+      PredictorTiming* timing) override;
+  double MatchScore(const KeyframeImage& query,
+                    const KeyframeImage& retrieved,
+                    PredictorTiming* timing) override;
+
+ private:
+  std::unique_ptr<VggtPredictor> predictor_;
+  int match_layer_;
+};
+
+}  // namespace vggt_slam

@@ -1,0 +1,140 @@
+#include "vggt_slam/pipeline/sim_predictor.h"
+
+#include <sstream>
+
+#include "vggt_slam/util/error.h"
+#include "vggt_slam/util/timer.h"
+
+namespace vggt_slam {
+
+bool SimPredictorOptions::Check(std::string* why) const {
+  std::ostringstream problem;
+  std::string inner;
+  if (dataset_path.empty()) {
+    problem << "the simulated predictor needs a dataset folder";
+  } else if (!noise.Check(&inner)) {
+    problem << "noise: " << inner;
+  } else if (overlap_stride_px < 1) {
+    problem << "overlap_stride_px must be >= 1";
+  } else if (!(descriptor_position_scale_m > 0.0) ||
+             !(descriptor_axis_scale > 0.0)) {
+    problem << "descriptor scales must be > 0";
+  }
+  if (why != nullptr) *why = problem.str();
+  return problem.str().empty();
+}
+
+SimSubmapPredictor::SimSubmapPredictor(const SimPredictorOptions& options)
+    : options_(options) {
+  std::string why;
+  if (!options_.Check(&why)) {
+    VGGT_SLAM_THROW_INPUT("simulated predictor: " << why);
+  }
+  sequence_ = std::make_unique<SimSequence>(
+      SimSequence::FromDataset(options_.dataset_path, options_.dataset_format));
+  SubmapSimulatorOptions simulator;
+  // The pipeline chooses keyframes, submaps and loops; the simulator only
+  // predicts. With every frame a keyframe and no loop search its constructor
+  // reads nothing.
+  simulator.keyframe_rule = KeyframeRule::kAll;
+  simulator.loops.max_loops_per_submap = 0;
+  simulator.loops.overlap_stride_px = options_.overlap_stride_px;
+  simulator.noise = options_.noise;
+  simulator.seed = options_.seed;
+  simulator_ = std::make_unique<SubmapSimulator>(*sequence_, simulator);
+  for (size_t i = 0; i < sequence_->size(); ++i) {
+    const SimFrame& frame = sequence_->frame(i);
+    frame_by_file_name_[frame.image_path.filename().string()] =
+        static_cast<int>(i);
+  }
+}
+
+SimSubmapPredictor::~SimSubmapPredictor() = default;
+
+std::string SimSubmapPredictor::Describe() const {
+  std::ostringstream text;
+  text << "simulator (" << sequence_->source() << " "
+       << options_.dataset_path.string() << ", noise " << options_.noise.preset
+       << ", seed " << options_.seed << ")";
+  return text.str();
+}
+
+int SimSubmapPredictor::SequenceFrame(const KeyframeImage& frame) const {
+  const auto found = frame_by_file_name_.find(frame.path.filename().string());
+  if (found == frame_by_file_name_.end()) {
+    VGGT_SLAM_THROW_INPUT("simulated predictor: image "
+                          << frame.path.string()
+                          << " is not a colour frame of the dataset "
+                          << options_.dataset_path.string());
+  }
+  return found->second;
+}
+
+SubmapPrediction SimSubmapPredictor::PredictSubmap(
+    const std::vector<const KeyframeImage*>& frames,
+    int submap_index,
+    bool is_loop_closure,
+    PredictorTiming* timing) {
+  const Timer timer;
+  std::vector<int> sequence_frames;
+  std::vector<int> keyframes;
+  for (const KeyframeImage* frame : frames) {
+    sequence_frames.push_back(SequenceFrame(*frame));
+    keyframes.push_back(frame->keyframe_index);
+  }
+  SubmapPrediction prediction =
+      simulator_->MakeExternalSubmap(sequence_frames, keyframes, submap_index);
+  prediction.is_loop_closure = is_loop_closure;
+  for (size_t f = 0; f < frames.size(); ++f) {
+    prediction.frames[f].image_name = frames[f]->image_name;
+    prediction.frames[f].timestamp_s = frames[f]->timestamp_s;
+  }
+  if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
+  return prediction;
+}
+
+double SimSubmapPredictor::MatchScore(const KeyframeImage& query,
+                                      const KeyframeImage& retrieved,
+                                      PredictorTiming* timing) {
+  const Timer timer;
+  const double alpha = simulator_->ViewOverlapOfFrames(
+      SequenceFrame(query), SequenceFrame(retrieved));
+  if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
+  return alpha;
+}
+
+SimDescriptorExtractor::SimDescriptorExtractor(
+    const SimSubmapPredictor& predictor)
+    : predictor_(predictor) {}
+
+std::string SimDescriptorExtractor::Describe() const {
+  std::ostringstream text;
+  text << "ground-truth camera centre / "
+       << predictor_.options().descriptor_position_scale_m
+       << " m and optical axis / "
+       << predictor_.options().descriptor_axis_scale;
+  return text.str();
+}
+
+DescriptorMatrix SimDescriptorExtractor::Extract(
+    const std::vector<const KeyframeImage*>& frames) {
+  DescriptorMatrix descriptors(static_cast<Eigen::Index>(frames.size()),
+                               dimension());
+  for (size_t f = 0; f < frames.size(); ++f) {
+    const Rigid3d& world_from_cam =
+        predictor_.sequence()
+            .frame(static_cast<size_t>(predictor_.SequenceFrame(*frames[f])))
+            .world_from_cam;
+    const Eigen::Vector3d centre =
+        world_from_cam.translation() /
+        predictor_.options().descriptor_position_scale_m;
+    const Eigen::Vector3d axis = world_from_cam.linear().col(2) /
+                                 predictor_.options().descriptor_axis_scale;
+    descriptors.row(static_cast<Eigen::Index>(f))
+        << centre.cast<float>().transpose(),
+        axis.cast<float>().transpose();
+  }
+  return descriptors;
+}
+
+}  // namespace vggt_slam

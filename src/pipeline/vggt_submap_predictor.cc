@@ -1,0 +1,169 @@
+#include "vggt_slam/pipeline/vggt_submap_predictor.h"
+
+#include <Eigen/SVD>
+#include <algorithm>
+#include <sstream>
+
+#include "vggt_slam/util/error.h"
+#include "vggt_slam/util/timer.h"
+
+namespace vggt_slam {
+namespace {
+
+// A batch of crop-preprocessed frames padded to a common height, and where
+// each frame's own grid lies in it.
+struct PaddedBatch {
+  ImageBatch batch;
+  std::vector<int> top_px;     // padding rows above each frame's grid
+  std::vector<int> height_px;  // each frame's own grid height
+};
+
+PaddedBatch PreprocessFrames(const std::vector<const KeyframeImage*>& frames) {
+  std::vector<ImageBatch> singles;
+  singles.reserve(frames.size());
+  for (const KeyframeImage* frame : frames) {
+    try {
+      singles.push_back(PreprocessImage(frame->image));
+    } catch (const InputError& error) {
+      VGGT_SLAM_THROW_INPUT("image " << frame->path.string() << ": "
+                                     << error.what());
+    }
+  }
+  PaddedBatch padded;
+  ImageBatch& batch = padded.batch;
+  batch.num_images = static_cast<int>(singles.size());
+  batch.width = singles.front().width;
+  for (const ImageBatch& single : singles) {
+    VGGT_SLAM_CHECK(single.width == batch.width,
+                    "crop preprocessing gave widths " << single.width << " and "
+                                                      << batch.width);
+    batch.height = std::max(batch.height, single.height);
+  }
+  // White padding, top and bottom equally (the reference loader's rule).
+  batch.pixels.assign(batch.FrameSize() * singles.size(), 1.0f);
+  const size_t plane = static_cast<size_t>(batch.height) * batch.width;
+  for (size_t f = 0; f < singles.size(); ++f) {
+    const ImageBatch& single = singles[f];
+    const int top = (batch.height - single.height) / 2;
+    padded.top_px.push_back(top);
+    padded.height_px.push_back(single.height);
+    const size_t single_plane =
+        static_cast<size_t>(single.height) * single.width;
+    for (int c = 0; c < 3; ++c) {
+      std::copy_n(single.pixels.begin() + c * single_plane,
+                  single_plane,
+                  batch.pixels.begin() + f * batch.FrameSize() + c * plane +
+                      static_cast<size_t>(top) * batch.width);
+    }
+  }
+  return padded;
+}
+
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& matrix) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(
+      matrix, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d u = svd.matrixU();
+  if ((u * svd.matrixV().transpose()).determinant() < 0.0) u.col(2) *= -1.0;
+  return u * svd.matrixV().transpose();
+}
+
+}  // namespace
+
+VggtSubmapPredictor::VggtSubmapPredictor(const VggtOptions& options,
+                                         int match_layer)
+    : predictor_(std::make_unique<VggtPredictor>(options)),
+      match_layer_(match_layer) {
+  const int depth = predictor_->config().aggregator.depth;
+  if (match_layer < 0 || match_layer >= depth) {
+    VGGT_SLAM_THROW_INPUT("--match_layer "
+                          << match_layer << " is not a global block of "
+                          << predictor_->config().name << " (valid: 0.."
+                          << depth - 1 << ")");
+  }
+}
+
+VggtSubmapPredictor::~VggtSubmapPredictor() = default;
+
+std::string VggtSubmapPredictor::Describe() const {
+  std::ostringstream text;
+  text << predictor_->config().name << " ("
+       << predictor_->weights_path().string() << ", "
+       << ComputeDeviceName(predictor_->device()) << ", "
+       << PrecisionName(predictor_->precision()) << ")";
+  return text.str();
+}
+
+SubmapPrediction VggtSubmapPredictor::PredictSubmap(
+    const std::vector<const KeyframeImage*>& frames,
+    int submap_index,
+    bool is_loop_closure,
+    PredictorTiming* timing) {
+  VGGT_SLAM_CHECK(!frames.empty(), "a submap needs frames");
+  Timer timer;
+  const PaddedBatch padded = PreprocessFrames(frames);
+  if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
+  timer.Restart();
+  const VggtPrediction out = predictor_->Predict(padded.batch);
+  if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
+
+  timer.Restart();
+  SubmapPrediction prediction;
+  prediction.submap_index = submap_index;
+  prediction.is_loop_closure = is_loop_closure;
+  const int width = out.width;
+  const size_t plane = static_cast<size_t>(out.height) * width;
+  Rigid3d first_from_world = Rigid3d::Identity();
+  for (size_t f = 0; f < frames.size(); ++f) {
+    FramePrediction frame;
+    frame.keyframe_index = frames[f]->keyframe_index;
+    frame.image_name = frames[f]->image_name;
+    frame.timestamp_s = frames[f]->timestamp_s;
+    Eigen::Matrix<double, 3, 4> extrinsic;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 4; ++c)
+        extrinsic(r, c) = out.extrinsic[f * 12 + r * 4 + c];
+    }
+    Rigid3d cam_from_world = Rigid3d::Identity();
+    cam_from_world.linear() = NearestRotation(extrinsic.leftCols<3>());
+    cam_from_world.translation() = extrinsic.col(3);
+    // METHOD.md §3: frame 0 is the submap's reference, exactly the identity;
+    // relative poses (what the intra edges use) are unchanged by this.
+    if (f == 0) first_from_world = cam_from_world;
+    frame.cam_from_world = cam_from_world * first_from_world.inverse();
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c)
+        frame.intrinsics(r, c) = out.intrinsic[f * 9 + r * 3 + c];
+    }
+    const int top = padded.top_px[f];
+    const int height = padded.height_px[f];
+    frame.intrinsics(1, 2) -= top;
+    frame.depth.resize(height, width);
+    frame.confidence.resize(height, width);
+    const float* depth =
+        out.depth.data() + f * plane + static_cast<size_t>(top) * width;
+    const float* confidence =
+        out.depth_conf.data() + f * plane + static_cast<size_t>(top) * width;
+    std::copy_n(depth, static_cast<size_t>(height) * width, frame.depth.data());
+    std::copy_n(confidence,
+                static_cast<size_t>(height) * width,
+                frame.confidence.data());
+    prediction.frames.push_back(std::move(frame));
+  }
+  if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
+  return prediction;
+}
+
+double VggtSubmapPredictor::MatchScore(const KeyframeImage& query,
+                                       const KeyframeImage& retrieved,
+                                       PredictorTiming* timing) {
+  Timer timer;
+  const PaddedBatch padded = PreprocessFrames({&query, &retrieved});
+  if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
+  timer.Restart();
+  const double alpha =
+      predictor_->Match(padded.batch, match_layer_).score.alpha;
+  if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
+  return alpha;
+}
+
+}  // namespace vggt_slam

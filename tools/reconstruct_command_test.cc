@@ -1,0 +1,675 @@
+// End-to-end tests of `vggt-slam reconstruct` (issue 6 acceptance 1-4): the
+// built binary on the real 7-Scenes colour frames, with the tiny
+// random-weight VGGT and with the submap simulator as predictor. Outputs are
+// checked with the real `colmap` binary and `vggt-slam evaluate`.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <set>
+#include <sstream>
+#include <thread>
+
+#include "vggt_slam/io/trajectory.h"
+#include "vggt_slam/sim/noise.h"
+#include "vggt_slam/testing/testing.h"
+
+namespace vggt_slam {
+namespace {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string Quoted(const fs::path& path) { return "'" + path.string() + "'"; }
+
+testing::CommandResult Cli(const std::string& arguments) {
+  return testing::RunCommand(Quoted(testing::CliPath()) + " " + arguments);
+}
+
+json ReadJson(const fs::path& path) {
+  std::ifstream in(path);
+  return json::parse(in);
+}
+
+std::string Slurp(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return buffer.str();
+}
+
+int CountLines(const std::string& text) {
+  return static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+}
+
+fs::path SevenScenes() {
+  return testing::SharedPath("data/sevenscenes_redkitchen");
+}
+
+fs::path ColourFrame(int frame) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "frame-%06d.color.jpg", frame);
+  return SevenScenes() / name;
+}
+
+// A folder of links to 7-Scenes colour frames first..last (step), the way a
+// user's image folder looks (the dataset folder also holds depth PNGs).
+fs::path ColourFolder(const std::string& label, int first, int last, int step) {
+  const fs::path folder = testing::MakeTempDir(label);
+  for (int frame = first; frame <= last; frame += step) {
+    fs::create_symlink(ColourFrame(frame),
+                       folder / ColourFrame(frame).filename());
+  }
+  return folder;
+}
+
+std::string TinyVggt() {
+  return " --model_config " +
+         Quoted(testing::SourceDir() / "models/configs/vggt-tiny-test.json") +
+         " --model_path " +
+         Quoted(testing::SharedPath(
+             "fixtures/vggt/vggt_tiny.weights.safetensors")) +
+         " --device cpu --precision fp32";
+}
+
+std::string TinySalad() {
+  return " --retrieval_model_config " +
+         Quoted(testing::SourceDir() / "models/configs/salad-tiny-test.json") +
+         " --retrieval_model_path " +
+         Quoted(testing::SharedPath(
+             "fixtures/salad/salad_vpr_tiny.weights.safetensors"));
+}
+
+std::string SimPredictor(const std::string& noise) {
+  return " --predictor sim --sim_dataset_path " + Quoted(SevenScenes()) +
+         " --sim_noise " + noise;
+}
+
+// The COLMAP binary's view of a model: "Images: N" etc. of model_analyzer.
+std::map<std::string, double> AnalyzeModel(const fs::path& sparse) {
+  const testing::CommandResult result =
+      testing::RunCommand("colmap model_analyzer --path " + Quoted(sparse));
+  EXPECT_EQ(result.exit_code, 0) << result.out << result.err;
+  std::map<std::string, double> values;
+  std::istringstream lines(result.out + result.err);
+  std::string line;
+  while (std::getline(lines, line)) {
+    const size_t colon = line.rfind(':');
+    if (colon == std::string::npos) continue;
+    size_t start = line.rfind(']');
+    start = start == std::string::npos ? 0 : start + 1;
+    std::string key = line.substr(start, colon - start);
+    key.erase(0, key.find_first_not_of(' '));
+    try {
+      values[key] = std::stod(line.substr(colon + 1));
+    } catch (const std::exception&) {
+    }
+  }
+  return values;
+}
+
+int PlyVertexCount(const fs::path& ply) {
+  std::ifstream in(ply, std::ios::binary);
+  std::string line;
+  EXPECT_TRUE(std::getline(in, line) && line == "ply") << ply;
+  while (std::getline(in, line) && line != "end_header") {
+    if (line.rfind("element vertex ", 0) == 0)
+      return std::stoi(line.substr(15));
+  }
+  return -1;
+}
+
+// Acceptance 1: the tiny random-weight VGGT on real frames goes through
+// every stage and writes outputs other tools open.
+TEST(ReconstructCommandTest, TinyVggtRunsEveryStageOnSevenScenes) {
+  const fs::path images = ColourFolder("reconstruct_tiny_in", 0, 399, 1);
+  const fs::path out = testing::MakeTempDir("reconstruct_tiny_out");
+  const testing::CommandResult run =
+      Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+          Quoted(out) + TinyVggt() + TinySalad() +
+          " --image_stride 10 --max_image_count 14 --submap_size 2"
+          " --output_type TXT");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json report = ReadJson(out / "report.json");
+  const int keyframes = report["counts"]["keyframes"].get<int>();
+  EXPECT_GE(keyframes, 6);
+  EXPECT_GE(report["counts"]["submaps"].get<int>(), 3);
+  // Retrieval found candidates, the network scored every one of them.
+  ASSERT_GE(report["loops"].size(), 1u);
+  for (const json& loop : report["loops"]) {
+    EXPECT_TRUE(std::isfinite(loop["alpha"].get<double>()));
+    EXPECT_FALSE(loop["outcome"].get<std::string>().empty());
+  }
+  for (const char* stage : {"keyframe_selection",
+                            "preprocessing",
+                            "network",
+                            "retrieval",
+                            "verification",
+                            "optimisation",
+                            "export",
+                            "total"}) {
+    EXPECT_GT(report["timings"]["total_s"][stage].get<double>(), 0.0) << stage;
+  }
+  // COLMAP opens the model and sees every keyframe.
+  std::map<std::string, double> model = AnalyzeModel(out / "sparse" / "0");
+  EXPECT_EQ(model["Images"], keyframes);
+  EXPECT_EQ(model["Registered images"], keyframes);
+  EXPECT_TRUE(fs::exists(out / "sparse" / "0" / "images.txt"));
+  EXPECT_EQ(PlyVertexCount(out / "dense" / "points.ply"),
+            report["outputs"]["dense_points"].get<int>());
+  const Trajectory trajectory = ReadTumTrajectory(out / "trajectory_tum.txt");
+  EXPECT_EQ(static_cast<int>(trajectory.size()), keyframes);
+  // 7-Scenes names give the frame numbers as stamps.
+  EXPECT_EQ(trajectory.timestamps_s.front(), 0.0);
+}
+
+// Ground truth of the 7-Scenes frames, by frame number (= timestamp).
+Trajectory GroundTruth() { return ReadSevenScenesPoses(SevenScenes()); }
+
+Eigen::Vector3d CentreOf(const Trajectory& truth, double frame) {
+  const auto it =
+      std::find(truth.timestamps_s.begin(), truth.timestamps_s.end(), frame);
+  EXPECT_NE(it, truth.timestamps_s.end()) << frame;
+  return truth.world_from_cam[it - truth.timestamps_s.begin()].translation();
+}
+
+// Median valid depth (metres) of a 7-Scenes frame.
+double MedianDepthM(int frame) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "frame-%06d.depth.png", frame);
+  const cv::Mat depth =
+      cv::imread((SevenScenes() / name).string(), cv::IMREAD_ANYDEPTH);
+  std::vector<double> valid;
+  for (int v = 0; v < depth.rows; ++v) {
+    for (int u = 0; u < depth.cols; ++u) {
+      const uint16_t d = depth.at<uint16_t>(v, u);
+      if (d > 0 && d < 65535) valid.push_back(d / 1000.0);
+    }
+  }
+  std::nth_element(
+      valid.begin(), valid.begin() + valid.size() / 2, valid.end());
+  return valid[valid.size() / 2];
+}
+
+// A first-order prediction of the RMS keyframe position error that the
+// simulator's noise (sim/noise.h, docs/simulator.md) causes when the submaps
+// are chained without loop closures, from the true keyframe positions C_i
+// and the submaps' keyframe ranges [a_k, b_k] (report.json):
+//  * pose drift inside submap k: the centre of its j-th frame moves by a
+//    random walk of j steps of sigma_t m_k per axis (m_k: median true depth
+//    of its frame 0, the submap unit); left-multiplied drift rotates about
+//    the camera centre, so rotation drift does not move that frame;
+//  * each earlier overlap frame b_k' anchors everything after it with its
+//    own errors: its centre (3 sigma_t^2 n m^2), its rotation (sigma_r^2 n
+//    per axis, lever arm L = C_i - C_b: 2 sigma_r^2 n |L|^2), the relative
+//    scale of the inter edge (depth bias of both copies and the median of
+//    their smooth depth fields: 2 (sigma_b^2 + sigma_S^2 / cells) |L|^2) and
+//    the focal ratio K_p^-1 K_c of the two copies (2 sigma_ff^2 per axis, two
+//    axes);
+//  * the calibration distortion G (focal and aspect errors) stretches each
+//    submap laterally about its frame 0 and, through the chain, the whole
+//    trajectory about its centroid: 2 sigma_G^2 |.|^2 each.
+// Sim(3) alignment can only lower the RMS below that of the anchored
+// estimate (it removes the best-fitting similarity, much of a random walk),
+// and loop closures usually lower it further, so this is an upper estimate
+// of the expected ATE; the bound allows twice it for the randomness of one
+// draw.
+constexpr double kBoundFactor = 2.0;
+double PredictedAteRmsM(const Trajectory& truth,
+                        const Trajectory& estimate,
+                        const json& submaps) {
+  const SimNoiseOptions noise = SimNoiseOptions::Vggt();
+  const double deg = M_PI / 180.0;
+  const double var_t = std::pow(noise.translation_step_sigma, 2);
+  const double var_r = std::pow(noise.rotation_step_sigma_deg * deg, 2);
+  // The median of a smooth field over the image is close to the mean of its
+  // control values: about cells_x * cells_y independent ones.
+  const double var_s =
+      2 * (std::pow(noise.depth_frame_log_sigma, 2) +
+           std::pow(noise.depth_smooth_log_sigma, 2) /
+               (noise.depth_field_cells_x * noise.depth_field_cells_y));
+  const double var_ff = 2 * std::pow(noise.focal_frame_log_sigma, 2);
+  const double var_g = std::pow(noise.focal_log_sigma, 2) +
+                       std::pow(noise.focal_aspect_log_sigma, 2) / 4;
+  std::vector<Eigen::Vector3d> centres;
+  for (double stamp : estimate.timestamps_s)
+    centres.push_back(CentreOf(truth, stamp));
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3d& c : centres) centroid += c / centres.size();
+  std::vector<int> first;
+  std::vector<int> last;
+  std::vector<double> unit_m;
+  for (const json& submap : submaps) {
+    first.push_back(submap["first_keyframe"].get<int>());
+    last.push_back(submap["last_keyframe"].get<int>());
+    unit_m.push_back(
+        MedianDepthM(static_cast<int>(estimate.timestamps_s[first.back()])));
+  }
+  double sum = 0.0;
+  for (int i = 0; i < static_cast<int>(centres.size()); ++i) {
+    size_t k = 0;
+    while (k + 1 < first.size() && first[k + 1] < i) ++k;
+    const int j = i - first[k];
+    double var = 3 * var_t * j * unit_m[k] * unit_m[k] +
+                 2 * var_g * (centres[i] - centres[first[k]]).squaredNorm() +
+                 2 * var_g * (centres[i] - centroid).squaredNorm();
+    for (size_t e = 0; e < k; ++e) {
+      const int n = last[e] - first[e];
+      const double lever = (centres[i] - centres[last[e]]).squaredNorm();
+      var += 3 * var_t * n * unit_m[e] * unit_m[e] + 2 * var_r * n * lever +
+             var_s * lever + 2 * var_ff * lever;
+    }
+    sum += var;
+  }
+  return std::sqrt(sum / centres.size());
+}
+
+double EvaluatedAte(const fs::path& out) {
+  const testing::CommandResult result =
+      Cli("evaluate --groundtruth_path " + Quoted(SevenScenes()) +
+          " --groundtruth_format 7scenes --format tum --estimate_path " +
+          Quoted(out / "trajectory_tum.txt") +
+          " --alignment sim3 --output_path " + Quoted(out / "ate.json"));
+  EXPECT_EQ(result.exit_code, 0) << result.err;
+  return ReadJson(out / "ate.json")["rmse"].get<double>();
+}
+
+// Small submaps so that the 29 keyframes make 5 submaps and the revisit lies
+// beyond the excluded previous submap; the simulator's match score is the
+// true view overlap, and this revisit's views share a third of their points.
+constexpr const char* kSimLoops =
+    " --submap_size 6 --max_loops 3 --match_threshold 0.3";
+
+// Acceptance 2: the simulator as predictor on the real frames. Without noise
+// the pipeline is exact up to the cache's half-float depth; with VGGT-like
+// noise the ATE stays within the bound derived above, and the revisit of the
+// start (frames ~250-300 return within 0.4 m of frames 0-60) closes a loop.
+TEST(ReconstructCommandTest, SimulatorOnSevenScenesIsAccurateAndClosesTheLoop) {
+  const fs::path images = ColourFolder("reconstruct_sim_in", 0, 399, 1);
+  const Trajectory truth = GroundTruth();
+  {
+    const fs::path out = testing::MakeTempDir("reconstruct_sim_exact");
+    const testing::CommandResult run =
+        Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+            Quoted(out) + SimPredictor("none") + kSimLoops);
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+    const double ate = EvaluatedAte(out);
+    std::printf("noise none: ATE %.3g m\n", ate);
+    EXPECT_LT(ate, 1e-3);
+  }
+  const fs::path out = testing::MakeTempDir("reconstruct_sim_vggt");
+  const testing::CommandResult run =
+      Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+          Quoted(out) + SimPredictor("vggt") + kSimLoops);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json report = ReadJson(out / "report.json");
+  const Trajectory estimate = ReadTumTrajectory(out / "trajectory_tum.txt");
+  ASSERT_EQ(static_cast<int>(estimate.size()),
+            report["counts"]["keyframes"].get<int>());
+  const double ate = EvaluatedAte(out);
+  const double bound =
+      kBoundFactor * PredictedAteRmsM(truth, estimate, report["submaps"]);
+  int revisits = 0;
+  for (const json& loop : report["loops"]) {
+    if (!loop["accepted"].get<bool>()) continue;
+    const double query =
+        estimate.timestamps_s[loop["query_keyframe"].get<int>()];
+    const double retrieved =
+        estimate.timestamps_s[loop["retrieved_keyframe"].get<int>()];
+    const double distance =
+        (CentreOf(truth, query) - CentreOf(truth, retrieved)).norm();
+    std::printf(
+        "loop accepted: frame %.0f -> frame %.0f (%.2f m apart, alpha %.3f)\n",
+        query,
+        retrieved,
+        distance,
+        loop["alpha"].get<double>());
+    EXPECT_LT(distance, 1.0);
+    if (query - retrieved > 100) ++revisits;
+  }
+  std::printf(
+      "noise vggt: %zu keyframes, %d submaps, ATE %.4f m, bound %.4f m\n",
+      estimate.size(),
+      report["counts"]["submaps"].get<int>(),
+      ate,
+      bound);
+  EXPECT_LT(ate, bound);
+  EXPECT_GE(revisits, 1);
+}
+
+// --camera_model known: the given K (7-Scenes' own) is in every output
+// camera, and the trajectory stays within the bound of the simulated noise
+// (the predicted poses keep their calibration distortion).
+TEST(ReconstructCommandTest, KnownIntrinsicsAreFixedInTheOutputCameras) {
+  const fs::path images = ColourFolder("reconstruct_known_in", 0, 399, 1);
+  const fs::path out = testing::MakeTempDir("reconstruct_known_out");
+  const testing::CommandResult run = Cli(
+      "reconstruct --image_path " + Quoted(images) + " --output_path " +
+      Quoted(out) + SimPredictor("vggt") + kSimLoops +
+      " --camera_model known --intrinsics 585,585,320,240 --output_type TXT");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  std::ifstream cameras(out / "sparse" / "0" / "cameras.txt");
+  std::string line;
+  int count = 0;
+  while (std::getline(cameras, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    int id = 0;
+    int width = 0;
+    int height = 0;
+    std::string model;
+    double fx = 0, fy = 0, cx = 0, cy = 0;
+    fields >> id >> model >> width >> height >> fx >> fy >> cx >> cy;
+    EXPECT_EQ(model, "PINHOLE");
+    EXPECT_NEAR(fx, 585.0, 1e-9);
+    EXPECT_NEAR(fy, 585.0, 1e-9);
+    EXPECT_NEAR(cx, 320.0, 1e-9);
+    EXPECT_NEAR(cy, 240.0, 1e-9);
+    ++count;
+  }
+  const json report = ReadJson(out / "report.json");
+  EXPECT_EQ(count, report["counts"]["keyframes"].get<int>());
+  const Trajectory estimate = ReadTumTrajectory(out / "trajectory_tum.txt");
+  const double ate = EvaluatedAte(out);
+  const double bound =
+      kBoundFactor *
+      PredictedAteRmsM(GroundTruth(), estimate, report["submaps"]);
+  std::printf("known intrinsics: ATE %.4f m (bound %.4f m)\n", ate, bound);
+  EXPECT_LT(ate, bound);
+}
+
+fs::path CachedSubmap(const fs::path& out, int submap) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "submap_%06d.safetensors", submap);
+  return out / "cache" / name;
+}
+
+pid_t Spawn(const std::vector<std::string>& arguments) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    if (std::freopen("/dev/null", "w", stdout) == nullptr ||
+        std::freopen("/dev/null", "w", stderr) == nullptr) {
+      _exit(126);
+    }
+    std::vector<char*> argv;
+    for (const std::string& argument : arguments) {
+      argv.push_back(const_cast<char*>(argument.c_str()));
+    }
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+// Acceptance 3: SIGKILL in the middle of a run, --resume 1, and the outputs
+// are byte for byte those of an uninterrupted run.
+TEST(ReconstructCommandTest, ResumeAfterSigkillGivesTheUninterruptedResult) {
+  const fs::path images = ColourFolder("reconstruct_resume_in", 0, 399, 1);
+  const auto arguments = [&](const std::string& submap_size) {
+    return std::vector<std::string>{"reconstruct",
+                                    "--image_path",
+                                    images.string(),
+                                    "--predictor",
+                                    "sim",
+                                    "--sim_dataset_path",
+                                    SevenScenes().string(),
+                                    "--sim_noise",
+                                    "vggt",
+                                    "--submap_size",
+                                    submap_size,
+                                    "--max_loops",
+                                    "3",
+                                    "--match_threshold",
+                                    "0.3",
+                                    "--output_type",
+                                    "BIN"};
+  };
+  const auto joined = [&](const std::vector<std::string>& words) {
+    std::string text;
+    for (const std::string& word : words) text += " " + Quoted(word);
+    return text;
+  };
+  const std::string common = joined(arguments("3"));
+  const fs::path reference = testing::MakeTempDir("reconstruct_resume_ref");
+  const testing::CommandResult full =
+      Cli(common + " --output_path " + Quoted(reference));
+  ASSERT_EQ(full.exit_code, 0) << full.err;
+  const json reference_report = ReadJson(reference / "report.json");
+  const int num_submaps = reference_report["counts"]["submaps"].get<int>();
+  ASSERT_GE(num_submaps, 8);
+  EXPECT_GE(reference_report["counts"]["loops_accepted"].get<int>(), 1);
+
+  const fs::path out = testing::MakeTempDir("reconstruct_resume_out");
+  std::vector<std::string> spawned = {testing::CliPath().string()};
+  for (const std::string& argument : arguments("3")) {
+    spawned.push_back(argument);
+  }
+  spawned.insert(spawned.end(), {"--output_path", out.string()});
+  const pid_t pid = Spawn(spawned);
+  ASSERT_GT(pid, 0);
+  const fs::path marker = CachedSubmap(out, 3);
+  const auto deadline =
+      std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (!fs::exists(marker) && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_EQ(kill(pid, SIGKILL), 0);
+  int status = 0;
+  ASSERT_EQ(waitpid(pid, &status, 0), pid);
+  ASSERT_TRUE(WIFSIGNALED(status)) << "the run ended before it was killed";
+  EXPECT_FALSE(fs::exists(out / "report.json"));
+  EXPECT_FALSE(fs::exists(CachedSubmap(out, num_submaps - 1)));
+
+  const testing::CommandResult resumed =
+      Cli(common + " --output_path " + Quoted(out) + " --resume 1");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  const json report = ReadJson(out / "report.json");
+  EXPECT_GE(report["counts"]["resumed_submaps"].get<int>(), 4);
+  EXPECT_EQ(report["counts"]["submaps"].get<int>(), num_submaps);
+  for (const char* file : {"trajectory_tum.txt",
+                           "sparse/0/cameras.bin",
+                           "sparse/0/images.bin",
+                           "sparse/0/points3D.bin",
+                           "dense/points.ply"}) {
+    EXPECT_EQ(Slurp(out / file), Slurp(reference / file)) << file;
+    EXPECT_FALSE(Slurp(out / file).empty()) << file;
+  }
+  // Resuming with other options is refused, in one line.
+  const testing::CommandResult changed =
+      Cli(joined(arguments("5")) + " --output_path " + Quoted(out) +
+          " --resume 1 --quiet");
+  EXPECT_EQ(changed.exit_code, 1);
+  EXPECT_EQ(CountLines(changed.err), 1) << changed.err;
+  EXPECT_NE(changed.err.find("submap_size"), std::string::npos) << changed.err;
+}
+
+// Acceptance 4: bad inputs. Errors are one line naming the file, exit 1;
+// skippable files give a warning naming them and a normal run.
+void ExpectOneLineError(const testing::CommandResult& result,
+                        const std::string& named) {
+  EXPECT_EQ(result.exit_code, 1) << result.err;
+  EXPECT_EQ(CountLines(result.err), 1) << result.err;
+  EXPECT_EQ(result.err.rfind("vggt-slam reconstruct: error: ", 0), 0u)
+      << result.err;
+  EXPECT_NE(result.err.find(named), std::string::npos) << result.err;
+}
+
+TEST(ReconstructCommandTest, EmptyFolderIsAnError) {
+  const fs::path images = testing::MakeTempDir("reconstruct_empty");
+  ExpectOneLineError(Cli("reconstruct --quiet --image_path " + Quoted(images) +
+                         " --output_path " + Quoted(images / "out")),
+                     images.string());
+}
+
+TEST(ReconstructCommandTest, FolderOfNonImagesIsAnError) {
+  const fs::path images = testing::MakeTempDir("reconstruct_non_images");
+  std::ofstream(images / "notes.txt") << "not an image\n";
+  std::ofstream(images / "poses.csv") << "1,2,3\n";
+  ExpectOneLineError(Cli("reconstruct --quiet --image_path " + Quoted(images) +
+                         " --output_path " + Quoted(images / "out")),
+                     images.string());
+}
+
+TEST(ReconstructCommandTest, OneImageIsAnError) {
+  const fs::path images = ColourFolder("reconstruct_one", 0, 0, 1);
+  ExpectOneLineError(Cli("reconstruct --quiet --image_path " + Quoted(images) +
+                         " --output_path " + Quoted(images / "out")),
+                     (images / "frame-000000.color.jpg").string());
+}
+
+// A folder of frames 0..80 (step 2) in which `replaced` is a bad file.
+testing::CommandResult RunWithOneBadFile(const fs::path& images,
+                                         const fs::path& bad,
+                                         const fs::path& out) {
+  EXPECT_TRUE(fs::exists(bad));
+  return Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+             Quoted(out) + SimPredictor("none") + " --submap_size 4 --quiet");
+}
+
+TEST(ReconstructCommandTest, TruncatedJpegInTheMiddleIsSkippedWithAWarning) {
+  const fs::path images = ColourFolder("reconstruct_truncated", 0, 80, 2);
+  const fs::path bad = images / ColourFrame(40).filename();
+  const std::string bytes = Slurp(ColourFrame(40));
+  fs::remove(bad);
+  std::ofstream(bad, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  std::ofstream(images / "notes.txt") << "not an image\n";
+  const fs::path out = testing::MakeTempDir("reconstruct_truncated_out");
+  const testing::CommandResult run = RunWithOneBadFile(images, bad, out);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(CountLines(run.err), 1) << run.err;
+  EXPECT_EQ(run.err.rfind("warning: ", 0), 0u) << run.err;
+  EXPECT_NE(run.err.find(bad.string()), std::string::npos) << run.err;
+  const json report = ReadJson(out / "report.json");
+  EXPECT_EQ(report["counts"]["unreadable_images"].get<int>(), 1);
+  EXPECT_EQ(report["counts"]["non_image_files"].get<int>(), 1);
+  EXPECT_EQ(report["counts"]["frames_read"].get<int>(), 40);
+  EXPECT_LT(EvaluatedAte(out), 1e-3);
+}
+
+TEST(ReconstructCommandTest, OneByOneImageIsSkippedWithAWarning) {
+  const fs::path images = ColourFolder("reconstruct_tiny_image", 0, 80, 2);
+  const fs::path bad = images / "frame-000041.color.png";
+  cv::imwrite(bad.string(), cv::Mat(1, 1, CV_8UC3, cv::Scalar(10, 20, 30)));
+  const fs::path out = testing::MakeTempDir("reconstruct_tiny_image_out");
+  const testing::CommandResult run = RunWithOneBadFile(images, bad, out);
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(CountLines(run.err), 1) << run.err;
+  EXPECT_NE(run.err.find(bad.string()), std::string::npos) << run.err;
+  EXPECT_NE(run.err.find("1x1"), std::string::npos) << run.err;
+  EXPECT_EQ(ReadJson(out / "report.json")["counts"]["frames_read"].get<int>(),
+            41);
+}
+
+// Three image sizes, two aspect ratios, in one run with the network.
+TEST(ReconstructCommandTest, ImagesOfDifferentSizesAreHandled) {
+  const fs::path images = testing::MakeTempDir("reconstruct_sizes");
+  const cv::Size sizes[] = {{640, 480}, {480, 360}, {640, 400}};
+  // Submap 0 mixes two sizes of one aspect ratio (one grid), submap 1 two
+  // aspect ratios (a padded batch).
+  for (int i = 0; i < 9; ++i) {
+    const cv::Mat colour =
+        cv::imread(ColourFrame(i * 10).string(), cv::IMREAD_COLOR);
+    const cv::Size size = sizes[i / 3];
+    cv::Mat resized;
+    if (size.height == 400) {
+      resized =
+          colour(cv::Rect(0, 40, 640, 400)).clone();  // a crop: new aspect
+    } else {
+      cv::resize(colour, resized, size, 0, 0, cv::INTER_AREA);
+    }
+    char name[64];
+    std::snprintf(name, sizeof(name), "img_%03d.png", i);
+    ASSERT_TRUE(cv::imwrite((images / name).string(), resized));
+  }
+  const fs::path out = testing::MakeTempDir("reconstruct_sizes_out");
+  const testing::CommandResult run =
+      Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+          Quoted(out) + TinyVggt() +
+          " --submap_size 4 --min_disparity 20 --output_type TXT");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const int keyframes =
+      ReadJson(out / "report.json")["counts"]["keyframes"].get<int>();
+  EXPECT_GE(keyframes, 3);  // every size change starts a keyframe
+  std::map<std::string, double> model = AnalyzeModel(out / "sparse" / "0");
+  EXPECT_EQ(model["Images"], keyframes);
+  // Every camera has the size of its own image.
+  std::ifstream cameras(out / "sparse" / "0" / "cameras.txt");
+  std::set<std::pair<int, int>> seen;
+  std::string line;
+  while (std::getline(cameras, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    int id = 0;
+    int width = 0;
+    int height = 0;
+    std::string model_name;
+    fields >> id >> model_name >> width >> height;
+    seen.insert({width, height});
+  }
+  EXPECT_EQ(
+      seen,
+      (std::set<std::pair<int, int>>{{640, 480}, {480, 360}, {640, 400}}));
+}
+
+TEST(ReconstructCommandTest, UnwritableOutputFolderIsAnError) {
+  const fs::path images = ColourFolder("reconstruct_unwritable", 0, 20, 10);
+  // Root may write anywhere, so make the output's parent a regular file.
+  const fs::path file =
+      images.parent_path() / (images.filename().string() + ".file");
+  std::ofstream(file) << "x";
+  ExpectOneLineError(Cli("reconstruct --quiet --image_path " + Quoted(images) +
+                         " --output_path " + Quoted(file / "out") + TinyVggt()),
+                     (file / "out").string());
+}
+
+std::string WithWeights(const fs::path& weights) {
+  return " --model_config " +
+         Quoted(testing::SourceDir() / "models/configs/vggt-tiny-test.json") +
+         " --model_path " + Quoted(weights) + " --device cpu";
+}
+
+TEST(ReconstructCommandTest, MissingWeightsAreAnError) {
+  const fs::path images = ColourFolder("reconstruct_no_weights", 0, 20, 10);
+  const fs::path weights = images / "missing.safetensors";
+  ExpectOneLineError(
+      Cli("reconstruct --quiet --image_path " + Quoted(images) +
+          " --output_path " + Quoted(images / "out") + WithWeights(weights)),
+      weights.string());
+}
+
+TEST(ReconstructCommandTest, CorruptWeightsAreAnError) {
+  const fs::path images =
+      ColourFolder("reconstruct_corrupt_weights", 0, 20, 10);
+  const fs::path weights =
+      images.parent_path() / (images.filename().string() + ".safetensors");
+  const std::string bytes =
+      Slurp(testing::SharedPath("fixtures/vggt/vggt_tiny.weights.safetensors"));
+  std::ofstream(weights, std::ios::binary) << bytes.substr(0, bytes.size() / 3);
+  ExpectOneLineError(
+      Cli("reconstruct --quiet --image_path " + Quoted(images) +
+          " --output_path " + Quoted(images / "out") + WithWeights(weights)),
+      weights.string());
+}
+
+TEST(ReconstructCommandTest, WeightsOfAnotherModelAreAnError) {
+  const fs::path images = ColourFolder("reconstruct_wrong_weights", 0, 20, 10);
+  const fs::path weights =
+      testing::SharedPath("fixtures/vggt/dinov2_tiny.weights.safetensors");
+  ExpectOneLineError(
+      Cli("reconstruct --quiet --image_path " + Quoted(images) +
+          " --output_path " + Quoted(images / "out") + WithWeights(weights)),
+      weights.string());
+}
+
+}  // namespace
+}  // namespace vggt_slam
