@@ -15,6 +15,7 @@ option(VGGT_SLAM_SANITIZE "Build everything with AddressSanitizer and UndefinedB
 option(VGGT_SLAM_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(GNUInstallDirs)
 include(VggtSlamHelpers)
 
 if(VGGT_SLAM_SANITIZE)
@@ -27,6 +28,7 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Ceres REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs video)
 find_package(OpenImageIO REQUIRED)
+find_package(PNG REQUIRED)
 find_package(flann REQUIRED)
 find_package(Torch REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)

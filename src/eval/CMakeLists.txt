@@ -12,7 +12,7 @@ vggt_slam_add_library(eval
     nlohmann_json::nlohmann_json
     opencv_core
     opencv_imgproc
-    opencv_imgcodecs)
+    PNG::PNG)
 
 # evo's saved results are zip archives; the test reads their stats.json.
 find_package(PkgConfig REQUIRED)

@@ -1,11 +1,12 @@
 #include "vggt_slam/eval/plot.h"
 
+#include <png.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstdio>
 #include <opencv2/core.hpp>
-#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
@@ -15,6 +16,49 @@
 
 namespace vggt_slam {
 namespace {
+
+// PNG through libpng rather than OpenCV's imgcodecs: imgcodecs drags in GDAL
+// and ffmpeg, whose loading alone would cost `evaluate` ~0.15 s per start.
+std::vector<uint8_t> EncodePng(const cv::Mat& bgr) {
+  VGGT_SLAM_CHECK(bgr.type() == CV_8UC3 && bgr.isContinuous(),
+                  "EncodePng expects a continuous 8-bit BGR image");
+  png_structp png =
+      png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  VGGT_SLAM_CHECK(png != nullptr, "libpng: cannot create a writer");
+  png_infop info = png_create_info_struct(png);
+  std::vector<uint8_t> encoded;
+  // libpng reports errors by longjmp; nothing below owns resources that a
+  // longjmp would leak except the vector, which outlives the jump target.
+  if (info == nullptr || setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    VGGT_SLAM_CHECK(false, "libpng: PNG encoding failed");
+  }
+  png_set_write_fn(
+      png,
+      &encoded,
+      [](png_structp writer, png_bytep data, png_size_t length) {
+        auto* out = static_cast<std::vector<uint8_t>*>(png_get_io_ptr(writer));
+        out->insert(out->end(), data, data + length);
+      },
+      nullptr);
+  png_set_IHDR(png,
+               info,
+               static_cast<png_uint_32>(bgr.cols),
+               static_cast<png_uint_32>(bgr.rows),
+               8,
+               PNG_COLOR_TYPE_RGB,
+               PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT,
+               PNG_FILTER_TYPE_DEFAULT);
+  png_set_bgr(png);
+  std::vector<png_bytep> rows(static_cast<size_t>(bgr.rows));
+  for (int y = 0; y < bgr.rows; ++y)
+    rows[static_cast<size_t>(y)] = const_cast<png_bytep>(bgr.ptr<uint8_t>(y));
+  png_set_rows(png, info, rows.data());
+  png_write_png(png, info, PNG_TRANSFORM_IDENTITY, nullptr);
+  png_destroy_write_struct(&png, &info);
+  return encoded;
+}
 
 const cv::Scalar kWhite(255, 255, 255);
 const cv::Scalar kBlack(0, 0, 0);
@@ -358,8 +402,7 @@ void WriteTrajectoryPlot(const std::filesystem::path& path,
                                " pairs (circle: start)";
   PutText(image, subtitle, {plot.x, 70}, 0.55);
 
-  std::vector<uint8_t> png;
-  VGGT_SLAM_CHECK(cv::imencode(".png", image, png), "PNG encoding failed");
+  const std::vector<uint8_t> png = EncodePng(image);
   WriteFileAtomically(
       path,
       [&](std::ostream& out) {
