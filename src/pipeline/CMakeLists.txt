@@ -27,3 +27,12 @@ vggt_slam_add_test(pipeline_submap_assembler_test SOURCES submap_assembler_test.
   DEPS vggt_slam::pipeline LABELS unit)
 vggt_slam_add_test(pipeline_cache_test SOURCES cache_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_report_test SOURCES report_test.cc
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_sim_predictor_test SOURCES sim_predictor_test.cc
+  DEPS vggt_slam::pipeline opencv_imgcodecs LABELS unit)
+vggt_slam_add_test(pipeline_vggt_submap_predictor_test
+  SOURCES vggt_submap_predictor_test.cc
+  DEPS vggt_slam::pipeline LABELS parity)
+vggt_slam_add_test(pipeline_reconstruct_test SOURCES reconstruct_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)

@@ -1,0 +1,320 @@
+#include "vggt_slam/pipeline/report.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "vggt_slam/testing/testing.h"
+
+namespace vggt_slam {
+namespace {
+using nlohmann::json;
+
+// Options that differ from every default, so that a field written from the
+// wrong source (or a default) shows.
+ReconstructOptions SimOptions() {
+  ReconstructOptions options;
+  options.image_path = "/data/kitchen/images";
+  options.output_path = "/tmp/out";
+  options.input.image_stride = 3;
+  options.input.max_image_count = 120;
+  options.keyframes.min_disparity_px = 42.5;
+  options.submap_size = 7;
+  options.backend.conf_threshold_percent = 33.0;
+  options.backend.alignment.method = AlignmentMethod::kSim3;
+  options.retrieval.max_loops = 2;
+  options.retrieval.lc_threshold = 0.8;
+  options.match_threshold = 0.61;
+  options.match_layer = 9;
+  options.camera_model = CameraModel::kKnown;
+  options.intrinsics = {585.0, 586.0, 320.5, 240.25};
+  options.exports.output_type = ColmapFormat::kText;
+  options.exports.export_mvs = true;
+  options.exports.voxel_size = 0.02;
+  options.exports.overwrite = true;
+  options.resume = true;
+  options.predictor = PredictorKind::kSim;
+  options.sim.dataset_path = "/data/kitchen";
+  options.sim.noise = SimNoiseOptions::Vggt();
+  options.sim.seed = 17;
+  return options;
+}
+
+LoopAttempt Loop(int query_submap, double alpha, bool accepted) {
+  LoopAttempt loop;
+  loop.query_submap = query_submap;
+  loop.query_frame = 3;
+  loop.query_keyframe = 10 * query_submap + 3;
+  loop.query_image = "q" + std::to_string(query_submap) + ".png";
+  loop.retrieved_submap = 0;
+  loop.retrieved_frame = 1;
+  loop.retrieved_keyframe = 1;
+  loop.retrieved_image = "r.png";
+  loop.distance = 0.125 * query_submap;
+  loop.alpha = alpha;
+  loop.accepted = accepted;
+  loop.outcome = accepted ? "accepted" : "alpha below the threshold";
+  return loop;
+}
+
+ReconstructResult HandResult() {
+  ReconstructResult result;
+  result.predictor = "simulator (test)";
+  result.retrieval = "ground truth";
+  result.num_listed = 400;
+  result.num_images = 134;
+  result.num_non_images = 2;
+  result.unreadable = {"a.jpg: truncated", "b.png: not an image"};
+  result.num_frames_read = 132;
+  result.num_keyframes = 20;
+  result.num_submaps = 3;
+  result.num_resumed_submaps = 1;
+  result.loops = {Loop(2, 0.91, true), Loop(2, 0.4, false), Loop(3, 0.7, true)};
+  result.num_loops_accepted = 2;
+  result.num_nodes = 5;
+  result.num_edges = 6;
+  result.final_cost = 12.5;
+  for (int k = 0; k < 3; ++k) {
+    SubmapSummary submap;
+    submap.submap_index = k;
+    submap.first_keyframe = 7 * k;
+    submap.last_keyframe = 7 * k + 7;
+    submap.num_frames = 8;
+    submap.from_cache = k == 0;
+    submap.scale = 1.5 + k;  // never reported for submap 0
+    submap.scale_pixels = "confident";
+    submap.scale_num_pixels = 1000 * k;
+    submap.confidence_threshold = 2.25f;
+    submap.solve.solved = true;
+    submap.solve.iterations = 4 + k;
+    submap.solve.final_cost = 0.5 * k;
+    if (k == 2) submap.loop_solves.resize(2);
+    submap.fallbacks = {"fallback " + std::to_string(k)};
+    submap.predictor_s = 0.25 * k;
+    submap.cache_bytes = 1000u + k;
+    result.submaps.push_back(submap);
+  }
+  result.exports.sparse_path = "/tmp/out/sparse/0";
+  result.exports.num_images = 20;
+  result.exports.num_points3D = 5000;
+  StageTimings& t = result.timings;
+  t.image_reading_s = 1.0;
+  t.keyframe_selection_s = 2.0;
+  t.preprocessing_s = 0.5;
+  t.network_s = 30.0;
+  t.retrieval_s = 0.25;
+  t.verification_s = 3.0;
+  t.optimisation_s = 1.5;
+  t.cache_s = 0.75;
+  t.export_s = 4.0;
+  t.total_s = 44.0;  // the stages above plus 1 s of untimed work
+  result.peak_rss_bytes = size_t{3} << 30;
+  result.cache_bytes = 123456789;
+  return result;
+}
+
+TEST(Report, HoldsTheConfigurationActuallyUsed) {
+  const ReconstructOptions options = SimOptions();
+  const json report = json::parse(ReconstructReportJson(options, HandResult()));
+  EXPECT_EQ(report.at("format"), "vggt-slam-reconstruct-report/1");
+  const json& o = report.at("options");
+  EXPECT_EQ(o.at("image_path"), "/data/kitchen/images");
+  EXPECT_EQ(o.at("output_path"), "/tmp/out");
+  EXPECT_EQ(o.at("image_stride"), 3);
+  EXPECT_EQ(o.at("max_image_count"), 120);
+  EXPECT_EQ(o.at("min_disparity"), 42.5);
+  EXPECT_EQ(o.at("submap_size"), 7);
+  EXPECT_EQ(o.at("conf_threshold"), 33.0);
+  EXPECT_EQ(o.at("alignment"), "sim3");
+  EXPECT_EQ(o.at("max_loops"), 2);
+  EXPECT_EQ(o.at("lc_threshold"), 0.8);
+  EXPECT_EQ(o.at("match_threshold"), 0.61);
+  EXPECT_EQ(o.at("match_layer"), 9);
+  EXPECT_EQ(o.at("camera_model"), "known");
+  EXPECT_EQ(o.at("intrinsics"), json({585.0, 586.0, 320.5, 240.25}));
+  EXPECT_EQ(o.at("output_type"), "TXT");
+  EXPECT_EQ(o.at("export_mvs"), true);
+  EXPECT_EQ(o.at("voxel_size"), 0.02);
+  EXPECT_EQ(o.at("overwrite"), true);
+  EXPECT_EQ(o.at("resume"), true);
+  const json& predictor = o.at("predictor");
+  EXPECT_EQ(predictor.at("kind"), "sim");
+  EXPECT_EQ(predictor.at("sim_dataset_path"), "/data/kitchen");
+  EXPECT_EQ(predictor.at("sim_noise"), "vggt");
+  EXPECT_EQ(predictor.at("sim_seed"), 17);
+  EXPECT_FALSE(predictor.contains("model_path"));
+}
+
+TEST(Report, NetworkPredictorAndAutoCamera) {
+  ReconstructOptions options = SimOptions();
+  options.predictor = PredictorKind::kVggt;
+  options.camera_model = CameraModel::kAuto;
+  options.vggt.model_path = "/w/vggt.safetensors";
+  options.vggt.model_config = "/c/vggt.json";
+  options.vggt.device = ComputeDevice::kCpu;
+  options.vggt.precision = Precision::kBf16;
+  options.retrieval_model_path = "/w/salad.ckpt";
+  const json report = json::parse(ReconstructReportJson(options, HandResult()));
+  // Intrinsics the run did not use are not reported as if it did.
+  EXPECT_TRUE(report.at("options").at("intrinsics").is_null());
+  const json& predictor = report.at("options").at("predictor");
+  EXPECT_EQ(predictor.at("kind"), "vggt");
+  EXPECT_EQ(predictor.at("model_path"), "/w/vggt.safetensors");
+  EXPECT_EQ(predictor.at("model_config"), "/c/vggt.json");
+  EXPECT_EQ(predictor.at("device"), "cpu");
+  EXPECT_EQ(predictor.at("precision"), "bf16");
+  EXPECT_EQ(predictor.at("retrieval_model_path"), "/w/salad.ckpt");
+  EXPECT_FALSE(predictor.contains("sim_dataset_path"));
+}
+
+TEST(Report, CountsAndMemory) {
+  const ReconstructResult result = HandResult();
+  const json report = json::parse(ReconstructReportJson(SimOptions(), result));
+  const json& c = report.at("counts");
+  EXPECT_EQ(c.at("images_listed"), 400);
+  EXPECT_EQ(c.at("images"), 134);
+  EXPECT_EQ(c.at("non_image_files"), 2);
+  EXPECT_EQ(c.at("unreadable_images"), 2);
+  EXPECT_EQ(c.at("frames_read"), 132);
+  EXPECT_EQ(c.at("keyframes"), 20);
+  EXPECT_EQ(c.at("submaps"), 3);
+  EXPECT_EQ(c.at("resumed_submaps"), 1);
+  EXPECT_EQ(c.at("loop_candidates"), 3);
+  EXPECT_EQ(c.at("loops_accepted"), 2);
+  EXPECT_EQ(c.at("nodes"), 5);
+  EXPECT_EQ(c.at("edges"), 6);
+  EXPECT_EQ(report.at("unreadable"), json(result.unreadable));
+  EXPECT_EQ(report.at("final_cost"), 12.5);
+  EXPECT_EQ(report.at("predictor"), "simulator (test)");
+  EXPECT_EQ(report.at("retrieval"), "ground truth");
+  EXPECT_EQ(report.at("memory").at("peak_rss_bytes"), size_t{3} << 30);
+  EXPECT_EQ(report.at("memory").at("cache_bytes"), 123456789);
+  EXPECT_EQ(report.at("outputs").at("sparse"), "/tmp/out/sparse/0");
+  EXPECT_EQ(report.at("outputs").at("images"), 20);
+  EXPECT_EQ(report.at("outputs").at("points3D"), 5000);
+}
+
+TEST(Report, TimingsPerKeyframeAreTotalsOverKeyframes) {
+  const ReconstructResult result = HandResult();
+  const json timings =
+      json::parse(ReconstructReportJson(SimOptions(), result)).at("timings");
+  const json& total = timings.at("total_s");
+  const json& per_keyframe = timings.at("per_keyframe_s");
+  const char* stages[] = {"image_reading",
+                          "keyframe_selection",
+                          "preprocessing",
+                          "network",
+                          "retrieval",
+                          "verification",
+                          "optimisation",
+                          "cache",
+                          "export"};
+  double stage_sum = 0.0;
+  double stage_sum_per_keyframe = 0.0;
+  for (const char* stage : stages) {
+    stage_sum += total.at(stage).get<double>();
+    stage_sum_per_keyframe += per_keyframe.at(stage).get<double>();
+    EXPECT_DOUBLE_EQ(per_keyframe.at(stage).get<double>(),
+                     total.at(stage).get<double>() / 20.0)
+        << stage;
+  }
+  // The nine stages are the hand-set 43 s; the total keeps its own value
+  // (untimed work), and is not below the stages' sum.
+  EXPECT_DOUBLE_EQ(stage_sum, 43.0);
+  EXPECT_DOUBLE_EQ(stage_sum_per_keyframe, 43.0 / 20.0);
+  EXPECT_EQ(total.at("total"), 44.0);
+  EXPECT_DOUBLE_EQ(per_keyframe.at("total").get<double>(), 44.0 / 20.0);
+  EXPECT_EQ(total.at("network"), 30.0);
+  EXPECT_EQ(total.size(), 10u);
+  EXPECT_EQ(per_keyframe.size(), 10u);
+}
+
+TEST(Report, NoKeyframesGivesZeroNotNan) {
+  ReconstructResult result = HandResult();
+  result.num_keyframes = 0;
+  const json per_keyframe =
+      json::parse(ReconstructReportJson(SimOptions(), result))
+          .at("timings")
+          .at("per_keyframe_s");
+  for (const auto& [stage, value] : per_keyframe.items()) {
+    EXPECT_EQ(value.get<double>(), 0.0) << stage;
+  }
+}
+
+TEST(Report, EveryLoopAttemptWithItsAlphaInOrder) {
+  const ReconstructResult result = HandResult();
+  const json loops =
+      json::parse(ReconstructReportJson(SimOptions(), result)).at("loops");
+  ASSERT_EQ(loops.size(), 3u);
+  const double alphas[] = {0.91, 0.4, 0.7};
+  const bool accepted[] = {true, false, true};
+  const int query_submaps[] = {2, 2, 3};
+  for (size_t i = 0; i < 3; ++i) {
+    const json& loop = loops[i];
+    EXPECT_EQ(loop.at("alpha"), alphas[i]);
+    EXPECT_EQ(loop.at("accepted"), accepted[i]);
+    EXPECT_EQ(loop.at("outcome"),
+              accepted[i] ? "accepted" : "alpha below the threshold");
+    EXPECT_EQ(loop.at("query_submap"), query_submaps[i]);
+    EXPECT_EQ(loop.at("query_frame"), 3);
+    EXPECT_EQ(loop.at("query_keyframe"), 10 * query_submaps[i] + 3);
+    EXPECT_EQ(loop.at("query_image"),
+              "q" + std::to_string(query_submaps[i]) + ".png");
+    EXPECT_EQ(loop.at("retrieved_submap"), 0);
+    EXPECT_EQ(loop.at("retrieved_frame"), 1);
+    EXPECT_EQ(loop.at("retrieved_keyframe"), 1);
+    EXPECT_EQ(loop.at("retrieved_image"), "r.png");
+    EXPECT_EQ(loop.at("distance"), 0.125 * query_submaps[i]);
+  }
+}
+
+TEST(Report, SubmapsWithScaleOnlyAfterTheFirst) {
+  const json submaps =
+      json::parse(ReconstructReportJson(SimOptions(), HandResult()))
+          .at("submaps");
+  ASSERT_EQ(submaps.size(), 3u);
+  EXPECT_TRUE(submaps[0].at("scale").is_null());
+  EXPECT_EQ(submaps[1].at("scale"), 2.5);
+  EXPECT_EQ(submaps[2].at("scale"), 3.5);
+  for (int k = 0; k < 3; ++k) {
+    const json& submap = submaps[k];
+    EXPECT_EQ(submap.at("submap_index"), k);
+    EXPECT_EQ(submap.at("first_keyframe"), 7 * k);
+    EXPECT_EQ(submap.at("last_keyframe"), 7 * k + 7);
+    EXPECT_EQ(submap.at("from_cache"), k == 0);
+    EXPECT_EQ(submap.at("scale_num_pixels"), 1000 * k);
+    EXPECT_EQ(submap.at("confidence_threshold"), 2.25);
+    EXPECT_EQ(submap.at("solve").at("iterations"), 4 + k);
+    EXPECT_EQ(submap.at("solve").at("final_cost"), 0.5 * k);
+    EXPECT_EQ(submap.at("loop_solves").size(), k == 2 ? 2u : 0u);
+    EXPECT_EQ(submap.at("fallbacks"), json({"fallback " + std::to_string(k)}));
+    EXPECT_EQ(submap.at("predictor_s"), 0.25 * k);
+    EXPECT_EQ(submap.at("cache_bytes"), 1000 + k);
+  }
+}
+
+TEST(Report, WrittenFileIsTheJson) {
+  const std::filesystem::path dir = testing::MakeTempDir("report_test");
+  const std::filesystem::path path = dir / "report.json";
+  const ReconstructOptions options = SimOptions();
+  const ReconstructResult result = HandResult();
+  WriteReconstructReport(path, options, result);
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  EXPECT_EQ(text.str(), ReconstructReportJson(options, result));
+  // Written under a temporary name and renamed: nothing else is left.
+  int entries = 0;
+  for ([[maybe_unused]] const auto& entry :
+       std::filesystem::directory_iterator(dir)) {
+    ++entries;
+  }
+  EXPECT_EQ(entries, 1);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace vggt_slam
