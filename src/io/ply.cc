@@ -47,48 +47,31 @@ int PropertyTypeIndex(std::string_view name) {
   return -1;
 }
 
+template <typename T>
+double LoadScalar(const char* data) {
+  T value;
+  std::memcpy(&value, data, sizeof(T));
+  return static_cast<double>(value);
+}
+
 double DecodeScalar(int type, const char* data) {
   switch (type) {
-    case 0: {
-      int8_t v;
-      std::memcpy(&v, data, 1);
-      return v;
-    }
-    case 1: {
-      uint8_t v;
-      std::memcpy(&v, data, 1);
-      return v;
-    }
-    case 2: {
-      int16_t v;
-      std::memcpy(&v, data, 2);
-      return v;
-    }
-    case 3: {
-      uint16_t v;
-      std::memcpy(&v, data, 2);
-      return v;
-    }
-    case 4: {
-      int32_t v;
-      std::memcpy(&v, data, 4);
-      return v;
-    }
-    case 5: {
-      uint32_t v;
-      std::memcpy(&v, data, 4);
-      return v;
-    }
-    case 6: {
-      float v;
-      std::memcpy(&v, data, 4);
-      return v;
-    }
-    default: {
-      double v;
-      std::memcpy(&v, data, 8);
-      return v;
-    }
+    case 0:
+      return LoadScalar<int8_t>(data);
+    case 1:
+      return LoadScalar<uint8_t>(data);
+    case 2:
+      return LoadScalar<int16_t>(data);
+    case 3:
+      return LoadScalar<uint16_t>(data);
+    case 4:
+      return LoadScalar<int32_t>(data);
+    case 5:
+      return LoadScalar<uint32_t>(data);
+    case 6:
+      return LoadScalar<float>(data);
+    default:
+      return LoadScalar<double>(data);
   }
 }
 

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 
+#include "loop_attempt_json.h"
 #include "vggt_slam/io/safetensors.h"
 #include "vggt_slam/util/error.h"
 
@@ -200,22 +201,7 @@ void WriteSubmapRecord(const fs::path& path, const SubmapRecord& record) {
                    record.descriptors.data(),
                    static_cast<size_t>(record.descriptors.size())));
   }
-  json loops = json::array();
-  for (const LoopAttempt& loop : record.loops) {
-    loops.push_back({{"query_submap", loop.query_submap},
-                     {"query_frame", loop.query_frame},
-                     {"query_keyframe", loop.query_keyframe},
-                     {"query_image", loop.query_image},
-                     {"retrieved_submap", loop.retrieved_submap},
-                     {"retrieved_frame", loop.retrieved_frame},
-                     {"retrieved_keyframe", loop.retrieved_keyframe},
-                     {"retrieved_image", loop.retrieved_image},
-                     {"distance", loop.distance},
-                     {"alpha", loop.alpha},
-                     {"accepted", loop.accepted},
-                     {"outcome", loop.outcome},
-                     {"loop_submap_index", loop.loop_submap_index}});
-  }
+  const json loops = record.loops;
   json loop_submaps = json::array();
   for (size_t j = 0; j < record.loop_submaps.size(); ++j) {
     const SubmapPrediction& loop = record.loop_submaps[j];
@@ -272,23 +258,7 @@ SubmapRecord ReadSubmapRecord(const fs::path& path) {
       record.descriptors.resize(view.shape[0], view.shape[1]);
       std::memcpy(record.descriptors.data(), view.data, view.num_bytes);
     }
-    for (const json& loop : meta.at("loops")) {
-      LoopAttempt attempt;
-      attempt.query_submap = loop.at("query_submap").get<int>();
-      attempt.query_frame = loop.at("query_frame").get<int>();
-      attempt.query_keyframe = loop.at("query_keyframe").get<int>();
-      attempt.query_image = loop.at("query_image").get<std::string>();
-      attempt.retrieved_submap = loop.at("retrieved_submap").get<int>();
-      attempt.retrieved_frame = loop.at("retrieved_frame").get<int>();
-      attempt.retrieved_keyframe = loop.at("retrieved_keyframe").get<int>();
-      attempt.retrieved_image = loop.at("retrieved_image").get<std::string>();
-      attempt.distance = loop.at("distance").get<double>();
-      attempt.alpha = loop.at("alpha").get<double>();
-      attempt.accepted = loop.at("accepted").get<bool>();
-      attempt.outcome = loop.at("outcome").get<std::string>();
-      attempt.loop_submap_index = loop.at("loop_submap_index").get<int>();
-      record.loops.push_back(attempt);
-    }
+    record.loops = meta.at("loops").get<std::vector<LoopAttempt>>();
     const json& loop_submaps = meta.at("loop_submaps");
     for (size_t j = 0; j < loop_submaps.size(); ++j) {
       SubmapPrediction loop;

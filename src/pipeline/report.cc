@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "loop_attempt_json.h"
 #include "vggt_slam/util/file.h"
 
 namespace vggt_slam {
@@ -108,21 +109,7 @@ std::string ReconstructReportJson(const ReconstructOptions& options,
          {"predictor_s", submap.predictor_s},
          {"cache_bytes", submap.cache_bytes}});
   }
-  json loops = json::array();
-  for (const LoopAttempt& loop : result.loops) {
-    loops.push_back({{"query_submap", loop.query_submap},
-                     {"query_frame", loop.query_frame},
-                     {"query_keyframe", loop.query_keyframe},
-                     {"query_image", loop.query_image},
-                     {"retrieved_submap", loop.retrieved_submap},
-                     {"retrieved_frame", loop.retrieved_frame},
-                     {"retrieved_keyframe", loop.retrieved_keyframe},
-                     {"retrieved_image", loop.retrieved_image},
-                     {"distance", loop.distance},
-                     {"alpha", loop.alpha},
-                     {"accepted", loop.accepted},
-                     {"outcome", loop.outcome}});
-  }
+  const json loops = result.loops;
   const ExportSummary& exports = result.exports;
   const json report = {
       {"format", "vggt-slam-reconstruct-report/1"},
