@@ -211,7 +211,8 @@ void Report(const char* label, const std::vector<Sample>& samples) {
   std::printf("\n### %s Jacobians\n\n", label);
   std::printf(
       "| nodes | clock | regular submaps: n, median / p95 / max ms | loop "
-      "submaps: n, median / max ms | last loop: nodes, ms, LM iterations "
+      "submaps: n, median / p95 / max ms | last loop: nodes, ms, LM "
+      "iterations "
       "|\n|---|---|---|---|---|\n");
   for (int checkpoint : {500, 2000, 5000}) {
     for (bool cpu : {false, true}) {
@@ -227,16 +228,18 @@ void Report(const char* label, const std::vector<Sample>& samples) {
       if (regular.empty()) continue;
       const Stats r = Summarise(regular);
       const Stats l = Summarise(loops);
-      std::printf("| %d | %s | %zu, %.3f / %.3f / %.3f | %zu, %.1f / %.1f | ",
-                  checkpoint,
-                  cpu ? "cpu" : "wall",
-                  r.count,
-                  r.median_ms,
-                  r.p95_ms,
-                  r.max_ms,
-                  l.count,
-                  l.median_ms,
-                  l.max_ms);
+      std::printf(
+          "| %d | %s | %zu, %.3f / %.3f / %.3f | %zu, %.1f / %.1f / %.1f | ",
+          checkpoint,
+          cpu ? "cpu" : "wall",
+          r.count,
+          r.median_ms,
+          r.p95_ms,
+          r.max_ms,
+          l.count,
+          l.median_ms,
+          l.p95_ms,
+          l.max_ms);
       if (last_loop != nullptr) {
         std::printf("%d, %.1f, %d |\n",
                     last_loop->nodes_after,

@@ -135,7 +135,7 @@ bool Sl4BetweenCost::Evaluate(double const* const* parameters,
   Eigen::Map<Vector15d> residual(residuals);
 
   // de = vee_chart * rowmajor_vec(d relative).
-  Eigen::Matrix<double, 15, 16, Eigen::RowMajor> vee_chart;
+  Eigen::Matrix<double, 15, 16> vee_chart;
   if (chart_ == BetweenChart::kFirstOrder) {
     residual = Sl4Vee(relative - Eigen::Matrix4d::Identity(), basis_);
     vee_chart = vee;
@@ -150,19 +150,33 @@ bool Sl4BetweenCost::Evaluate(double const* const* parameters,
   residual *= inverse_sigma_;
   if (jacobians == nullptr) return true;
 
-  // d relative = -left dH_a H_a^-1 H_b (from d(H^-1) = -H^-1 dH H^-1) and
-  // d relative = left dH_b.
+  // d relative = left dH_b and d relative = -left dH_a W, W = H_a^-1 H_b
+  // (from d(H^-1) = -H^-1 dH H^-1). With V = vee_chart and column 4i + j of
+  // V acting on entry (i, j), the Kronecker structure gives
+  //   dH_b:  column 4k + l = sum_i left(i, k) V(:, 4i + l)  =: T(:, 4k + l),
+  //   dH_a:  column 4k + l = -sum_j T(:, 4k + j) W(l, j),
+  // a quarter of the work of multiplying V by the 16x16 sandwich matrices.
+  Eigen::Matrix<double, 15, 16> t;
+  for (int k = 0; k < 4; ++k) {
+    t.middleCols<4>(4 * k) = left(0, k) * vee_chart.middleCols<4>(0) +
+                             left(1, k) * vee_chart.middleCols<4>(4) +
+                             left(2, k) * vee_chart.middleCols<4>(8) +
+                             left(3, k) * vee_chart.middleCols<4>(12);
+  }
+  t *= inverse_sigma_;
   using JacobianMap =
       Eigen::Map<Eigen::Matrix<double, 15, 16, Eigen::RowMajor>>;
   if (jacobians[0] != nullptr) {
+    const Eigen::Matrix4d w_transpose = (h_a_inverse * h_b).transpose();
     JacobianMap jacobian_a(jacobians[0]);
-    jacobian_a =
-        -inverse_sigma_ * vee_chart * SandwichMatrix(left, h_a_inverse * h_b);
+    for (int k = 0; k < 4; ++k) {
+      jacobian_a.middleCols<4>(4 * k).noalias() =
+          -t.middleCols<4>(4 * k) * w_transpose;
+    }
   }
   if (jacobians[1] != nullptr) {
     JacobianMap jacobian_b(jacobians[1]);
-    jacobian_b = inverse_sigma_ * vee_chart *
-                 SandwichMatrix(left, Eigen::Matrix4d::Identity());
+    jacobian_b = t;
   }
   return true;
 }
