@@ -5,6 +5,7 @@
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 
+#include <algorithm>
 #include <cmath>
 #include <deque>
 #include <limits>
@@ -305,11 +306,12 @@ struct SubmapGraph::Impl {
     return bridge;
   }
 
-  // Levenberg-Marquardt over `component` (node ids) and the given factors,
-  // with node `fixed` held constant; other nodes are not touched.
+  // Levenberg-Marquardt over `component` (node ids: every node the factors
+  // touch) and the given factors, with the nodes `held` constant; other nodes
+  // are not touched.
   SolveSummary RunSolver(const std::vector<int>& component,
                          const std::vector<int>& factor_ids,
-                         int fixed) {
+                         const std::vector<int>& held) {
     SolveSummary result;
     Timer timer;
     result.num_nodes_optimized = static_cast<int>(component.size());
@@ -326,8 +328,10 @@ struct SubmapGraph::Impl {
       problem.AddParameterBlock(
           values[static_cast<size_t>(node)].data(), 16, &manifold);
     }
-    problem.SetParameterBlockConstant(
-        values[static_cast<size_t>(fixed)].data());
+    for (int node : held) {
+      problem.SetParameterBlockConstant(
+          values[static_cast<size_t>(node)].data());
+    }
     for (int id : factor_ids) {
       const GraphEdge& edge = edges[static_cast<size_t>(id)];
       problem.AddResidualBlock(
@@ -378,7 +382,7 @@ struct SubmapGraph::Impl {
     for (size_t i = 0; i < edges.size(); ++i)
       all_edges[i] = static_cast<int>(i);
     if (nodes.empty()) return SolveSummary();
-    return RunSolver(all_nodes, all_edges, 0);
+    return RunSolver(all_nodes, all_edges, {0});
   }
 
   // Re-solves after `new_edges` were added. Exact but local: the factors are
@@ -445,7 +449,8 @@ struct SubmapGraph::Impl {
     std::vector<Eigen::Matrix4d> before;
     before.reserve(component.size());
     for (int node : component) before.push_back(Value(node));
-    SolveSummary result = RunSolver(component, factors, fixed);
+    SolveSummary result =
+        SolveComponent(component, factors, fixed, new_edges, bridge);
     // Carry what hangs off each moved node along with it.
     std::vector<char> visited = inside;
     for (size_t i = 0; i < component.size(); ++i) {
@@ -465,6 +470,117 @@ struct SubmapGraph::Impl {
         }
       }
     }
+    return result;
+  }
+
+  // Shortest path from `from` to `to` (node ids, both ends included) over
+  // edges that are neither bridges nor in `excluded`; empty when none.
+  std::vector<int> ShortestPath(int from,
+                                int to,
+                                const std::vector<char>& bridge,
+                                const std::vector<char>& excluded) const {
+    std::vector<int> parent(nodes.size(), -2);
+    std::deque<int> frontier = {from};
+    parent[static_cast<size_t>(from)] = -1;
+    while (!frontier.empty() && parent[static_cast<size_t>(to)] == -2) {
+      const int node = frontier.front();
+      frontier.pop_front();
+      for (const Neighbour& next : adjacency[static_cast<size_t>(node)]) {
+        const size_t edge = static_cast<size_t>(next.edge);
+        if (bridge[edge] || excluded[edge] ||
+            parent[static_cast<size_t>(next.node)] != -2) {
+          continue;
+        }
+        parent[static_cast<size_t>(next.node)] = node;
+        frontier.push_back(next.node);
+      }
+    }
+    std::vector<int> path;
+    if (parent[static_cast<size_t>(to)] == -2) return path;
+    for (int node = to; node >= 0; node = parent[static_cast<size_t>(node)]) {
+      path.push_back(node);
+    }
+    return path;
+  }
+
+  // Solves `component` (a 2-edge-connected part with its `factors`, node
+  // `fixed` held). When the new edges close one cycle through a small part of
+  // it (a loop closure late in a long trajectory), that cycle -- the new
+  // nodes and the shortest old path between the two old nodes they attach
+  // to -- is solved first with its surroundings held: it carries nearly all
+  // of the new error, and Levenberg-Marquardt on it is cheap. The whole
+  // component is then solved from there with the usual stopping rules, so
+  // the optimum and the convergence test are those of a single solve, which
+  // needs several more whole-component iterations from the raw initial guess.
+  SolveSummary SolveComponent(const std::vector<int>& component,
+                              const std::vector<int>& factors,
+                              int fixed,
+                              const std::vector<int>& new_edges,
+                              const std::vector<char>& bridge) {
+    std::vector<char> is_new_edge(edges.size(), 0);
+    for (int id : new_edges) is_new_edge[static_cast<size_t>(id)] = 1;
+    // New nodes have only new edges; the old nodes that new edges reach are
+    // where the new part attaches.
+    const auto is_new_node = [&](int node) {
+      for (const Neighbour& next : adjacency[static_cast<size_t>(node)]) {
+        if (!is_new_edge[static_cast<size_t>(next.edge)]) return false;
+      }
+      return true;
+    };
+    std::vector<int> cycle;
+    std::vector<int> attach;
+    for (int id : new_edges) {
+      const GraphEdge& edge = edges[static_cast<size_t>(id)];
+      for (int node : {edge.from_node, edge.to_node}) {
+        std::vector<int>& list = is_new_node(node) ? cycle : attach;
+        if (std::find(list.begin(), list.end(), node) == list.end()) {
+          list.push_back(node);
+        }
+      }
+    }
+    if (attach.size() == 2) {
+      const std::vector<int> path =
+          ShortestPath(attach[0], attach[1], bridge, is_new_edge);
+      cycle.insert(cycle.end(), path.begin(), path.end());
+      if (path.empty()) attach.clear();
+    } else {
+      cycle.clear();
+    }
+    if (attach.size() != 2 || 2 * cycle.size() > component.size()) {
+      return RunSolver(component, factors, {fixed});
+    }
+    Timer timer;
+    std::vector<char> in_cycle(nodes.size(), 0);
+    for (int node : cycle) in_cycle[static_cast<size_t>(node)] = 1;
+    std::vector<int> cycle_factors;
+    std::vector<int> cycle_nodes = cycle;
+    std::vector<int> held;
+    std::vector<char> listed = in_cycle;
+    for (int id : factors) {
+      const GraphEdge& edge = edges[static_cast<size_t>(id)];
+      if (!in_cycle[static_cast<size_t>(edge.from_node)] &&
+          !in_cycle[static_cast<size_t>(edge.to_node)]) {
+        continue;
+      }
+      cycle_factors.push_back(id);
+      for (int node : {edge.from_node, edge.to_node}) {
+        if (listed[static_cast<size_t>(node)]) continue;
+        listed[static_cast<size_t>(node)] = 1;
+        cycle_nodes.push_back(node);
+        held.push_back(node);
+      }
+    }
+    if (in_cycle[static_cast<size_t>(fixed)]) held.push_back(fixed);
+    double initial_cost = 0.0;
+    for (int id : factors) initial_cost += EdgeCost(id);
+    const SolveSummary first = RunSolver(cycle_nodes, cycle_factors, held);
+    SolveSummary result = RunSolver(component, factors, {fixed});
+    result.iterations += first.iterations;
+    result.initial_cost = initial_cost;
+    result.termination += " (after a solve of the " +
+                          std::to_string(cycle.size()) +
+                          " nodes of the new cycle)";
+    result.time_s = timer.ElapsedSeconds();
     return result;
   }
 

@@ -391,6 +391,62 @@ TEST(SubmapGraph, LocalLoopSolveEqualsTheWholeGraphSolve) {
   EXPECT_LT(worst, 1e-6);
 }
 
+TEST(SubmapGraph, SmallCycleFirstThenTheComponentReachesTheWholeGraphOptimum) {
+  // Loop A (keyframe 40 -> 1) makes almost the whole chain one cycle; loop B
+  // (41 -> 37) then closes a short cycle inside that large component, which
+  // is solved first on its own, then the component from there.
+  Scenario scenario;
+  scenario.num_keyframes = 42;
+  scenario.yaw_drift_rad = 0.02;
+  const std::vector<SubmapPrediction> chain = PredictChain(scenario);
+  std::vector<std::vector<Eigen::Matrix4d>> results;
+  std::string last_termination;
+  for (bool restrict : {true, false}) {
+    BackendOptions options;
+    options.solver.restrict_to_cycles = restrict;
+    options.solver.relative_function_tolerance = 1e-14;
+    options.solver.absolute_function_tolerance = 0.0;
+    SubmapGraph graph(options);
+    for (const SubmapPrediction& submap : chain) graph.AddSubmap(submap);
+    int next_submap = static_cast<int>(chain.size());
+    const auto close = [&](int query_keyframe, int retrieved_keyframe) {
+      const int query = graph.NodesOfKeyframe(query_keyframe).front();
+      const int retrieved = graph.NodesOfKeyframe(retrieved_keyframe).front();
+      const auto frame_of = [&](int id) {
+        const GraphNode& node = graph.node(id);
+        return &chain[static_cast<size_t>(node.submap_index)]
+                    .frames[static_cast<size_t>(node.frame_index)];
+      };
+      const SubmapUpdate update = graph.AddLoopClosureSubmap(
+          Predict(scenario,
+                  next_submap++,
+                  {query_keyframe, retrieved_keyframe},
+                  true,
+                  0.0),
+          {query, frame_of(query)},
+          {retrieved, frame_of(retrieved)});
+      EXPECT_TRUE(update.solve.converged) << update.solve.termination;
+      return update;
+    };
+    close(40, 1);
+    const SubmapUpdate second = close(41, 37);
+    if (restrict) last_termination = second.solve.termination;
+    results.emplace_back();
+    for (int n = 0; n < graph.num_nodes(); ++n) {
+      results.back().push_back(graph.WorldFromNode(n));
+    }
+  }
+  EXPECT_NE(last_termination.find("new cycle"), std::string::npos)
+      << last_termination;
+  double worst = 0.0;
+  for (size_t n = 0; n < results[0].size(); ++n) {
+    worst = std::max(worst, (results[0][n] - results[1][n]).norm());
+  }
+  std::cout << "[cycle first vs whole-graph solve] max |H_local - H_whole| "
+            << worst << "\n";
+  EXPECT_LT(worst, 1e-6);
+}
+
 TEST(SubmapGraph, OptimizeKeepsAConvergedGraph) {
   Scenario scenario;
   scenario.yaw_drift_rad = 0.02;
