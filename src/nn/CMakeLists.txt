@@ -36,6 +36,7 @@ vggt_slam_add_test(nn_vggt_files_test SOURCES vggt_files_test.cc DEPS vggt_slam:
 vggt_slam_add_test(nn_preprocess_test SOURCES preprocess_test.cc
   DEPS vggt_slam::nn vggt_slam::io LABELS parity)
 vggt_slam_add_test(nn_weights_test SOURCES weights_test.cc DEPS vggt_slam::nn torch LABELS unit)
+vggt_slam_add_test(nn_torch_compat_test SOURCES torch_compat_test.cc DEPS vggt_slam::nn torch LABELS unit)
 vggt_slam_add_test(nn_vit_test SOURCES vit_test.cc DEPS vggt_slam::nn torch LABELS parity)
 vggt_slam_add_test(nn_vggt_model_test SOURCES vggt_model_test.cc
   DEPS vggt_slam::nn torch LABELS parity)

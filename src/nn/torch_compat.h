@@ -46,25 +46,57 @@ inline at::Tensor ExplicitAttention(const at::Tensor& q,
                                     const at::Tensor& k,
                                     const at::Tensor& v) {
   const double scale = std::pow(static_cast<double>(q.size(-1)), -0.5);
-  const at::Tensor k_t = k.transpose(-2, -1);
   const int64_t num_queries = q.size(-2);
-  const int64_t rows_per_query = q.numel() / (num_queries * q.size(-1));
-  const int64_t bytes_per_query = rows_per_query * k.size(-2) * 4;
+  const int64_t num_keys = k.size(-2);
   const int64_t chunk = std::max<int64_t>(
-      1, kAttentionScoreBudgetBytes / std::max<int64_t>(bytes_per_query, 1));
-  auto attend = [&](const at::Tensor& q_part) {
+      1, kAttentionScoreBudgetBytes / std::max<int64_t>(num_keys * 4, 1));
+  auto attend = [&](const at::Tensor& q_part,
+                    const at::Tensor& k_part,
+                    const at::Tensor& v_part) {
     // For bf16/fp16 the CPU and CUDA softmax kernels accumulate in float32
     // internally; keeping the scores in the low-precision dtype avoids
     // float32 copies of the largest tensor of the whole network.
-    return at::matmul(at::softmax(at::matmul(q_part * scale, k_t), -1), v);
+    return at::matmul(
+        at::softmax(at::matmul(q_part * scale, k_part.transpose(-2, -1)), -1),
+        v_part);
   };
-  if (chunk >= num_queries) return attend(q);
+  // Whole (batch, head) slices where a slice's scores fit the budget (frame
+  // attention), otherwise query chunks of one slice at a time (global
+  // attention): many queries of one head per matmul rather than a few
+  // queries of every head, which re-read all the keys for every handful of
+  // queries and made global attention over 17 frames several times slower
+  // than its FLOP count.
+  const int64_t head_dim = q.size(-1);
+  const at::Tensor q_slices = q.reshape({-1, num_queries, head_dim});
+  const at::Tensor k_slices = k.reshape({-1, num_keys, head_dim});
+  const at::Tensor v_slices = v.reshape({-1, num_keys, v.size(-1)});
+  const int64_t num_slices = q_slices.size(0);
+  const int64_t slices_per_call = std::max<int64_t>(1, chunk / num_queries);
   std::vector<at::Tensor> parts;
-  for (int64_t begin = 0; begin < num_queries; begin += chunk) {
-    parts.push_back(
-        attend(q.narrow(-2, begin, std::min(chunk, num_queries - begin))));
+  for (int64_t s = 0; s < num_slices; s += slices_per_call) {
+    const int64_t count = std::min(slices_per_call, num_slices - s);
+    const at::Tensor q_group = q_slices.narrow(0, s, count);
+    const at::Tensor k_group = k_slices.narrow(0, s, count);
+    const at::Tensor v_group = v_slices.narrow(0, s, count);
+    for (int64_t begin = 0; begin < num_queries; begin += chunk) {
+      parts.push_back(attend(
+          q_group.narrow(1, begin, std::min(chunk, num_queries - begin)),
+          k_group, v_group));
+    }
   }
-  return at::cat(parts, -2);
+  // Parts are in (slice, query) order: concatenate queries within a slice
+  // group, then the groups.
+  std::vector<at::Tensor> groups;
+  const int64_t chunks_per_group = (num_queries + chunk - 1) / chunk;
+  for (size_t p = 0; p < parts.size(); p += chunks_per_group) {
+    groups.push_back(at::cat(
+        std::vector<at::Tensor>(parts.begin() + p,
+                                parts.begin() + p + chunks_per_group),
+        1));
+  }
+  std::vector<int64_t> shape = q.sizes().vec();
+  shape.back() = v.size(-1);
+  return at::cat(groups, 0).reshape(shape);
 }
 
 // The attention used by every block: fused where libtorch has it.
