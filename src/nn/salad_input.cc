@@ -9,25 +9,6 @@ namespace {
 constexpr float kMean[3] = {0.485f, 0.456f, 0.406f};
 constexpr float kStd[3] = {0.229f, 0.224f, 0.225f};
 
-// Pillow's convert("RGB"): gray is replicated and alpha is dropped, not
-// composited (unlike VGGT's loader, util/image.h ToRgbOnWhite).
-ImageU8 ToRgbDroppingAlpha(const ImageU8& image) {
-  if (image.channels == 3) return image;
-  if (image.channels < 1 || image.channels > 4) {
-    VGGT_SLAM_THROW_INPUT("cannot convert an image with " << image.channels
-                                                          << " channels to "
-                                                             "RGB");
-  }
-  ImageU8 rgb(image.width, image.height, 3);
-  const size_t num_pixels = static_cast<size_t>(image.width) * image.height;
-  const bool gray = image.channels < 3;
-  for (size_t i = 0; i < num_pixels; ++i) {
-    const uint8_t* in = image.pixels.data() + i * image.channels;
-    for (int c = 0; c < 3; ++c) rgb.pixels[i * 3 + c] = in[gray ? 0 : c];
-  }
-  return rgb;
-}
-
 }  // namespace
 
 ImageBatch SaladPreprocess(const std::vector<ImageU8>& images,

@@ -72,27 +72,20 @@ inline at::Tensor ExplicitAttention(const at::Tensor& q,
   const at::Tensor v_slices = v.reshape({-1, num_keys, v.size(-1)});
   const int64_t num_slices = q_slices.size(0);
   const int64_t slices_per_call = std::max<int64_t>(1, chunk / num_queries);
-  std::vector<at::Tensor> parts;
+  std::vector<at::Tensor> groups;
   for (int64_t s = 0; s < num_slices; s += slices_per_call) {
     const int64_t count = std::min(slices_per_call, num_slices - s);
     const at::Tensor q_group = q_slices.narrow(0, s, count);
     const at::Tensor k_group = k_slices.narrow(0, s, count);
     const at::Tensor v_group = v_slices.narrow(0, s, count);
+    std::vector<at::Tensor> parts;
     for (int64_t begin = 0; begin < num_queries; begin += chunk) {
-      parts.push_back(attend(
-          q_group.narrow(1, begin, std::min(chunk, num_queries - begin)),
-          k_group, v_group));
+      parts.push_back(
+          attend(q_group.narrow(1, begin, std::min(chunk, num_queries - begin)),
+                 k_group,
+                 v_group));
     }
-  }
-  // Parts are in (slice, query) order: concatenate queries within a slice
-  // group, then the groups.
-  std::vector<at::Tensor> groups;
-  const int64_t chunks_per_group = (num_queries + chunk - 1) / chunk;
-  for (size_t p = 0; p < parts.size(); p += chunks_per_group) {
-    groups.push_back(at::cat(
-        std::vector<at::Tensor>(parts.begin() + p,
-                                parts.begin() + p + chunks_per_group),
-        1));
+    groups.push_back(at::cat(parts, 1));
   }
   std::vector<int64_t> shape = q.sizes().vec();
   shape.back() = v.size(-1);

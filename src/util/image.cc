@@ -194,7 +194,9 @@ ImageU8 ResizeBicubicPillow(const ImageU8& image, int width, int height) {
   return ResizePillow(image, width, height, PillowFilter::kBicubic);
 }
 
-ImageU8 ToRgbOnWhite(const ImageU8& image) {
+namespace {
+
+ImageU8 ToRgb(const ImageU8& image, bool composite_on_white) {
   if (image.channels == 3) return image;
   if (image.channels < 1 || image.channels > 4) {
     VGGT_SLAM_THROW_INPUT("cannot convert an image with " << image.channels
@@ -208,13 +210,25 @@ ImageU8 ToRgbOnWhite(const ImageU8& image) {
     uint8_t* out = rgb.pixels.data() + i * 3;
     if (image.channels == 4) {
       for (int c = 0; c < 3; ++c) {
-        out[c] = in[3] == 0 ? 255 : CompositeOverWhite(in[c], in[3]);
+        out[c] = !composite_on_white ? in[c]
+                 : in[3] == 0        ? 255
+                                     : CompositeOverWhite(in[c], in[3]);
       }
     } else {
       out[0] = out[1] = out[2] = in[0];
     }
   }
   return rgb;
+}
+
+}  // namespace
+
+ImageU8 ToRgbOnWhite(const ImageU8& image) {
+  return ToRgb(image, /*composite_on_white=*/true);
+}
+
+ImageU8 ToRgbDroppingAlpha(const ImageU8& image) {
+  return ToRgb(image, /*composite_on_white=*/false);
 }
 
 }  // namespace vggt_slam

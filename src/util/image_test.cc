@@ -122,6 +122,17 @@ TEST(ImageTest, GrayIsReplicatedAndGrayAlphaDropsAlpha) {
             (std::vector<uint8_t>{77, 77, 77}));
 }
 
+TEST(ImageTest, ToRgbDroppingAlphaKeepsTheColourUnderAnyAlpha) {
+  ImageU8 rgba(2, 1, 4);
+  rgba.pixels = {10, 20, 30, 0, 200, 100, 50, 128};
+  EXPECT_EQ(ToRgbDroppingAlpha(rgba).pixels,
+            (std::vector<uint8_t>{10, 20, 30, 200, 100, 50}));
+  ImageU8 gray(1, 1, 1);
+  gray.pixels = {77};
+  EXPECT_EQ(ToRgbDroppingAlpha(gray).pixels,
+            (std::vector<uint8_t>{77, 77, 77}));
+}
+
 TEST(ImageTest, RejectsEmptyImagesAndSizes) {
   EXPECT_THROW(ResizeBicubicPillow(ImageU8(), 4, 4), InputError);
   EXPECT_THROW(ResizeBicubicPillow(Pattern(3, 3, 3), 0, 4), InputError);

@@ -59,4 +59,8 @@ ImageU8 ResizeBicubicPillow(const ImageU8& image, int width, int height);
 // (Pillow's "LA" -> "RGB" conversion ignores alpha), RGB is returned as is.
 ImageU8 ToRgbOnWhite(const ImageU8& image);
 
+// The same, but RGBA drops its alpha instead (Pillow's plain
+// `convert("RGB")`, as SALAD's transform does).
+ImageU8 ToRgbDroppingAlpha(const ImageU8& image);
+
 }  // namespace vggt_slam
