@@ -1,5 +1,16 @@
 # Benchmarks: built with the project, run by hand (never from ctest).
 # See benchmarks/README.md for how to run them and report results.
+
+# Not a Google Benchmark: one long run per case, each in a child process.
+# Built in nn-only builds too (scripts/gpu_check.sh).
+add_executable(vggt_benchmark vggt_benchmark.cc)
+target_compile_options(vggt_benchmark PRIVATE ${VGGT_SLAM_WARNINGS})
+target_link_libraries(vggt_benchmark PRIVATE vggt_slam::nn torch)
+target_include_directories(vggt_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
+if(VGGT_SLAM_NN_ONLY)
+  return()
+endif()
+
 find_package(benchmark REQUIRED)
 
 # vggt_slam_add_benchmark(<name> SOURCES ... DEPS ...)
@@ -14,9 +25,6 @@ endfunction()
 vggt_slam_add_benchmark(export_benchmark SOURCES export_benchmark.cc DEPS vggt_slam::io)
 vggt_slam_add_benchmark(retrieval_benchmark SOURCES retrieval_benchmark.cc DEPS vggt_slam::frontend)
 vggt_slam_add_benchmark(evaluate_benchmark SOURCES evaluate_benchmark.cc DEPS vggt_slam::eval)
-# Not a Google Benchmark: one long run per case, each in a child process.
-vggt_slam_add_benchmark(vggt_benchmark SOURCES vggt_benchmark.cc DEPS vggt_slam::nn torch)
-target_include_directories(vggt_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
 vggt_slam_add_benchmark(salad_benchmark SOURCES salad_benchmark.cc DEPS vggt_slam::nn torch)
 target_include_directories(salad_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
 # Not a Google Benchmark either: one growing graph per configuration.

@@ -5,6 +5,7 @@
 //
 //   vggt_benchmark [--frames 2,4,8] [--precisions bf16,bf16-heads,fp32]
 //                  [--height 294] [--width 518] [--threads N]
+//                  [--device cpu|cuda]
 //
 // Precisions: fp32; bf16 = aggregator in bf16, heads in fp32 (the reference's
 // autocast policy and the library default); bf16-heads = heads in bf16 too.
@@ -13,6 +14,11 @@
 // as wall clock and as process CPU time: on a shared machine the CPU times
 // (and the GFLOP per CPU-second against the matmul peak, also measured in CPU
 // time) are the load-independent numbers.
+//
+// --device cuda builds the model once per precision on the GPU, runs one
+// warm-up pass, then every frame count in the same process: times are taken
+// between device synchronisations, memory is the CUDA allocator's peak per
+// case (scripts/gpu_check.sh).
 #include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
 #include <sys/resource.h>
@@ -23,6 +29,7 @@
 #include <cstdio>
 #include <ctime>
 #include <iostream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -132,19 +139,29 @@ Flops CountFlops(const VggtConfig& c, int frames, int height, int width) {
   return f;
 }
 
-int RunCase(const std::string& precision, int frames, int height, int width) {
+// VGGT-1B without the point head (VGGT-SLAM uses depth only), random
+// weights in `precision` on `device`.
+std::unique_ptr<VggtModel> MakeModel(const std::string& precision,
+                                     at::Device device) {
   const bool low = precision != "fp32";
   const bool heads_low = precision == "bf16-heads";
   const at::ScalarType dtype = low ? at::kBFloat16 : at::kFloat;
-  VggtConfig config;                  // VGGT-1B
-  config.point_head.enabled = false;  // VGGT-SLAM uses depth only
-  const Stopwatch build;
-  const VggtModel model(config);
-  InitRandomWeights(model.params(), 1, 0.01, [&](const ParamSlot& slot) {
+  VggtConfig config;
+  config.point_head.enabled = false;
+  auto model = std::make_unique<VggtModel>(config);
+  InitRandomWeights(model->params(), 1, 0.01, [&](const ParamSlot& slot) {
     const bool aggregator = StartsWith(slot.name, "aggregator.");
     const bool in_dtype = slot.low_precision_ok && (aggregator || heads_low);
-    return Placement{in_dtype ? dtype : at::kFloat, at::kCPU};
+    return Placement{in_dtype ? dtype : at::kFloat, device};
   });
+  return model;
+}
+
+int RunCase(const std::string& precision, int frames, int height, int width) {
+  const Stopwatch build;
+  const std::unique_ptr<VggtModel> owned = MakeModel(precision, at::kCPU);
+  const VggtModel& model = *owned;
+  const VggtConfig& config = model.config();
   const double build_s = build.Wall();
   c10::InferenceMode guard;
   const at::Tensor images = at::rand({1, frames, 3, height, width},
@@ -192,8 +209,93 @@ std::vector<std::string> Names(const std::string& list) {
   return out;
 }
 
+// Milliseconds of `work` on the GPU, between device synchronisations.
+template <typename Work>
+double CudaMilliseconds(Work&& work) {
+  SynchronizeCuda();
+  const Clock::time_point start = Clock::now();
+  work();
+  SynchronizeCuda();
+  return 1e3 * Seconds(start);
+}
+
+int RunOnCuda(const std::vector<std::string>& precisions,
+              const std::vector<std::string>& frame_counts,
+              int height,
+              int width) {
+  if (!at::hasCUDA()) {
+    std::cerr << "--device cuda: no CUDA device is visible ("
+              << TorchBuildDescription() << ")\n";
+    return 1;
+  }
+  std::printf("VGGT-1B (random weights, no point head), %dx%d, CUDA, %s\n",
+              width,
+              height,
+              TorchBuildDescription().c_str());
+  std::printf("%-10s %3s %9s %8s %9s %9s %8s %9s\n",
+              "precision",
+              "S",
+              "aggr_ms",
+              "cam_ms",
+              "depth_ms",
+              "total_ms",
+              "frames/s",
+              "peak_GiB");
+  const at::Device cuda(at::kCUDA);
+  for (const std::string& precision : precisions) {
+    const std::unique_ptr<VggtModel> model = MakeModel(precision, cuda);
+    c10::InferenceMode guard;
+    auto forward = [&](int frames, double* aggr, double* cam, double* dpt) {
+      const at::Tensor images = at::rand({1, frames, 3, height, width},
+                                         at::TensorOptions().device(cuda));
+      AggregatorRun run;
+      run.keep_layers = {4, 11, 17, 23};
+      AggregatorOutput tokens;
+      *aggr = CudaMilliseconds(
+          [&] { tokens = model->aggregator().Forward(images, run); });
+      *cam = CudaMilliseconds(
+          [&] { model->camera_head()->Forward(tokens.layers[23]); });
+      DptOutput out;
+      *dpt = CudaMilliseconds([&] {
+        out = model->depth_head()->Forward(tokens.layers, height, width, 5, 8);
+      });
+      return at::isfinite(out.values).all().item<bool>();
+    };
+    double aggr = 0, cam = 0, dpt = 0;
+    forward(2, &aggr, &cam, &dpt);  // warm-up: kernels, allocator pools
+    for (const std::string& f : frame_counts) {
+      const int frames = std::stoi(f);
+      ResetPeakCudaMemory();
+      bool finite = false;
+      try {
+        finite = forward(frames, &aggr, &cam, &dpt);
+      } catch (const std::exception& e) {
+        std::printf("%-10s %3d failed: %s\n",
+                    precision.c_str(),
+                    frames,
+                    std::string(e.what()).substr(0, 200).c_str());
+        continue;
+      }
+      const double total = aggr + cam + dpt;
+      std::printf("%-10s %3d %9.1f %8.1f %9.1f %9.1f %8.1f %9.2f%s\n",
+                  precision.c_str(),
+                  frames,
+                  aggr,
+                  cam,
+                  dpt,
+                  total,
+                  1e3 * frames / total,
+                  PeakCudaMemoryBytes() / double(1 << 30),
+                  finite ? "" : "  (non-finite depth)");
+      std::fflush(stdout);
+    }
+  }
+  return 0;
+}
+
 int Main(int argc, char** argv) {
   std::string frames_list = "2,4,8", precisions = "bf16,bf16-heads,fp32";
+  std::string device = "cpu";
   int height = 294, width = 518, threads = 0;
   std::string case_precision;
   int case_frames = 0;
@@ -209,6 +311,8 @@ int Main(int argc, char** argv) {
       width = std::stoi(value);
     else if (flag == "--threads")
       threads = std::stoi(value);
+    else if (flag == "--device")
+      device = value;
     else if (flag == "--case")
       case_precision = value;
     else if (flag == "--case_frames")
@@ -222,6 +326,13 @@ int Main(int argc, char** argv) {
   KeepTensorBuffersOnHeap();  // as VggtPredictor does
   if (!case_precision.empty()) {
     return RunCase(case_precision, case_frames, height, width);
+  }
+  if (device == "cuda") {
+    return RunOnCuda(Names(precisions), Names(frames_list), height, width);
+  }
+  if (device != "cpu") {
+    std::cerr << "--device " << device << ": use cpu or cuda\n";
+    return 2;
   }
   const CpuFeatures cpu = DetectCpuFeatures();
   double load[3] = {0, 0, 0};

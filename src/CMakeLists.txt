@@ -25,6 +25,11 @@ function(vggt_slam_add_fuzzer name)
 endfunction()
 
 add_subdirectory(util)
+if(VGGT_SLAM_NN_ONLY)
+  add_subdirectory(io)  # tensorio only
+  add_subdirectory(nn)
+  return()
+endif()
 add_subdirectory(geometry)
 add_subdirectory(io)
 add_subdirectory(nn)

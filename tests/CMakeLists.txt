@@ -8,6 +8,9 @@ target_compile_definitions(vggt_slam_testing PRIVATE
   VGGT_SLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VGGT_SLAM_DEFAULT_BINARY_DIR="${PROJECT_BINARY_DIR}")
 
+if(VGGT_SLAM_NN_ONLY)
+  return()
+endif()
 # COLMAP and Open3D open the exports (issue 5).
 vggt_slam_add_test(export_interop_test SOURCES export_interop_test.cc
   DEPS vggt_slam::io opencv_core opencv_imgproc opencv_imgcodecs

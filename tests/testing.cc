@@ -20,6 +20,11 @@ fs::path SharedPath(const std::string& relative) {
   return SharedDir() / relative;
 }
 
+std::string TestDeviceName() {
+  const char* env = std::getenv("VGGT_SLAM_TEST_DEVICE");
+  return env != nullptr && std::string(env) == "cuda" ? "cuda" : "cpu";
+}
+
 fs::path SourceDir() { return VGGT_SLAM_SOURCE_DIR; }
 
 fs::path BinaryDir() {
@@ -31,10 +36,10 @@ fs::path CliPath() { return BinaryDir() / "tools" / "vggt-slam"; }
 
 fs::path MakeTempDir(const std::string& label) {
   static std::atomic<int> counter{0};
-  const fs::path dir = fs::temp_directory_path() /
-                       ("vggt_slam_test_" + label + "_" +
-                        std::to_string(::getpid()) + "_" +
-                        std::to_string(counter.fetch_add(1)));
+  const fs::path dir =
+      fs::temp_directory_path() /
+      ("vggt_slam_test_" + label + "_" + std::to_string(::getpid()) + "_" +
+       std::to_string(counter.fetch_add(1)));
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;

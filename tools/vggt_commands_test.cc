@@ -3,6 +3,7 @@
 // exactly what the library computes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -156,6 +157,29 @@ TEST(InferCommandTest, UsageErrorsExitTwo) {
                              "--precision int8")
                 .exit_code,
             2);
+}
+
+bool MachineHasAGpu() { return RunCommand("nvidia-smi -L").exit_code == 0; }
+
+TEST(InferCommandTest, DeviceCudaWithoutAGpuFailsInOneLineAndAutoSaysCpu) {
+  if (MachineHasAGpu()) GTEST_SKIP() << "this machine has a GPU";
+  const fs::path dir = testing::MakeTempDir("infer_device");
+  WriteNetworkSizedPngs(dir, 2);
+  const std::string base = CliPath().string() + " infer --model_path " +
+                           TinyWeights().string() + " --model_config " +
+                           kConfig.string() + " --image_path " + dir.string() +
+                           " --output_path " + (dir / "p.safetensors").string();
+  const auto cuda = RunCommand(base + " --device cuda");
+  EXPECT_EQ(cuda.exit_code, 1);
+  EXPECT_EQ(std::count(cuda.err.begin(), cuda.err.end(), '\n'), 1) << cuda.err;
+  EXPECT_NE(cuda.err.find("--device cuda: "), std::string::npos) << cuda.err;
+  EXPECT_FALSE(fs::exists(dir / "p.safetensors"));
+  const auto automatic = RunCommand(base + " --device auto");
+  ASSERT_EQ(automatic.exit_code, 0) << automatic.err;
+  EXPECT_NE((automatic.out + automatic.err).find("running on the CPU"),
+            std::string::npos)
+      << automatic.out << automatic.err;
+  EXPECT_TRUE(fs::exists(dir / "p.safetensors"));
 }
 
 TEST(MatchScoreCommandTest, PrintsTheLibraryAlphaLast) {

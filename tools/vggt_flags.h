@@ -13,6 +13,7 @@ struct ModelFlags {
   std::string model_config;
   std::string device = "auto";
   std::string precision = "auto";
+  std::string heads_precision = "auto";
   int num_threads = 0;
 
   void Add(CLI::App& app) {
@@ -31,6 +32,13 @@ struct ModelFlags {
                    "auto (bf16 on CUDA cc >= 8 or bf16-capable CPUs, fp16 on "
                    "older GPUs, else fp32), fp32, bf16 or fp16")
         ->check(CLI::IsMember({"auto", "fp32", "bf16", "fp16"}));
+    app.add_option("--heads_precision",
+                   heads_precision,
+                   "Camera and DPT heads: auto (the --precision on the CPU "
+                   "where libtorch has its convolutions, i.e. 2.x; fp32 on "
+                   "CUDA, as the reference), fp32, or compute (always the "
+                   "--precision)")
+        ->check(CLI::IsMember({"auto", "fp32", "compute"}));
     app.add_option("--num_threads",
                    num_threads,
                    "CPU threads for libtorch (0: its default)")
@@ -43,6 +51,7 @@ struct ModelFlags {
     options.model_config = model_config;
     options.device = ParseComputeDevice(device);
     options.precision = ParsePrecision(precision);
+    options.heads_precision = ParseHeadPrecision(heads_precision);
     options.num_threads = num_threads;
     return options;
   }

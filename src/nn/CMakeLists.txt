@@ -33,19 +33,24 @@ vggt_slam_add_test(nn_precision_test SOURCES precision_test.cc DEPS vggt_slam::n
 vggt_slam_add_test(nn_match_score_test SOURCES match_score_test.cc DEPS vggt_slam::nn LABELS unit)
 vggt_slam_add_test(nn_vggt_files_test SOURCES vggt_files_test.cc DEPS vggt_slam::nn LABELS unit)
 # The preprocessing parity test decodes the fixture PNGs with io.
-vggt_slam_add_test(nn_preprocess_test SOURCES preprocess_test.cc
-  DEPS vggt_slam::nn vggt_slam::io LABELS parity)
+if(NOT VGGT_SLAM_NN_ONLY)
+  vggt_slam_add_test(nn_preprocess_test SOURCES preprocess_test.cc
+    DEPS vggt_slam::nn vggt_slam::io LABELS parity)
+endif()
 vggt_slam_add_test(nn_weights_test SOURCES weights_test.cc DEPS vggt_slam::nn torch LABELS unit)
 vggt_slam_add_test(nn_torch_compat_test SOURCES torch_compat_test.cc DEPS vggt_slam::nn torch LABELS unit)
+vggt_slam_add_test(nn_torch_device_test SOURCES torch_device_test.cc DEPS vggt_slam::nn torch LABELS unit)
 vggt_slam_add_test(nn_vit_test SOURCES vit_test.cc DEPS vggt_slam::nn torch LABELS parity)
 vggt_slam_add_test(nn_vggt_model_test SOURCES vggt_model_test.cc
   DEPS vggt_slam::nn torch LABELS parity)
 vggt_slam_add_test(nn_vggt_test SOURCES vggt_test.cc
-  DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS parity)
+  DEPS vggt_slam::nn torch nlohmann_json::nlohmann_json LABELS parity)
 vggt_slam_add_test(nn_salad_config_test SOURCES salad_config_test.cc
   DEPS vggt_slam::nn LABELS unit)
 vggt_slam_add_test(nn_salad_model_test SOURCES salad_model_test.cc
   DEPS vggt_slam::nn torch LABELS parity)
 # Decodes the fixture PNGs with io.
-vggt_slam_add_test(nn_salad_test SOURCES salad_test.cc
-  DEPS vggt_slam::nn vggt_slam::io LABELS parity)
+if(NOT VGGT_SLAM_NN_ONLY)
+  vggt_slam_add_test(nn_salad_test SOURCES salad_test.cc
+    DEPS vggt_slam::nn vggt_slam::io LABELS parity)
+endif()

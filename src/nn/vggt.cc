@@ -43,6 +43,26 @@ std::vector<float> ToVector(const at::Tensor& tensor) {
 
 }  // namespace
 
+HeadPrecision ParseHeadPrecision(const std::string& name) {
+  if (name == "auto") return HeadPrecision::kAuto;
+  if (name == "fp32") return HeadPrecision::kFp32;
+  if (name == "compute") return HeadPrecision::kCompute;
+  VGGT_SLAM_THROW_INPUT("unknown head precision '"
+                        << name << "'; valid: auto, fp32, compute");
+}
+
+const char* HeadPrecisionName(HeadPrecision precision) {
+  switch (precision) {
+    case HeadPrecision::kAuto:
+      return "auto";
+    case HeadPrecision::kFp32:
+      return "fp32";
+    case HeadPrecision::kCompute:
+      return "compute";
+  }
+  return "?";
+}
+
 bool VggtOptions::Check(std::string* why) const {
   if (num_threads < 0) {
     if (why) *why = "num_threads must be >= 0";
@@ -57,6 +77,7 @@ struct VggtPredictor::Impl {
   std::filesystem::path weights_path;
   ComputeDevice device = ComputeDevice::kCpu;
   Precision precision = Precision::kFp32;
+  bool heads_low = false;
   at::Device torch_device = at::kCPU;
   std::unique_ptr<nn::VggtModel> model;
 
@@ -106,14 +127,20 @@ VggtPredictor::VggtPredictor(const VggtOptions& options)
   impl.precision = placement.precision;
   impl.torch_device = placement.torch_device;
   const at::ScalarType compute = placement.compute_dtype;
-  bool heads_low = options.heads_in_compute_precision;
-  if (heads_low && impl.device == ComputeDevice::kCpu &&
-      compute != at::kFloat && !CpuConvolutionsSupport(compute)) {
-    LogWarning("this libtorch has no " +
-               std::string(PrecisionName(impl.precision)) +
-               " CPU convolutions; the heads run in fp32");
+  const bool cpu = impl.device == ComputeDevice::kCpu;
+  bool heads_low = options.heads_precision == HeadPrecision::kCompute ||
+                   (options.heads_precision == HeadPrecision::kAuto && cpu);
+  if (heads_low && cpu && compute != at::kFloat &&
+      !CpuConvolutionsSupport(compute)) {
+    if (options.heads_precision == HeadPrecision::kCompute) {
+      LogWarning("this libtorch has no " +
+                 std::string(PrecisionName(impl.precision)) +
+                 " CPU convolutions; the heads run in fp32");
+    }
     heads_low = false;
   }
+  heads_low = heads_low && compute != at::kFloat;
+  impl.heads_low = heads_low;
   impl.model = std::make_unique<nn::VggtModel>(impl.config);
   const auto file = SafetensorsFile::Open(impl.weights_path);
   const at::Device device = impl.torch_device;
@@ -132,7 +159,8 @@ VggtPredictor::VggtPredictor(const VggtOptions& options)
       ": " + std::to_string(stats.num_tensors) + " tensors, " +
       std::to_string(stats.num_zero_copy) + " mapped without copy, " +
       std::to_string(stats.bytes_copied >> 20) + " MiB converted; " +
-      ComputeDeviceName(impl.device) + " " + PrecisionName(impl.precision));
+      ComputeDeviceName(impl.device) + " " + PrecisionName(impl.precision) +
+      ", heads " + (heads_low ? PrecisionName(impl.precision) : "fp32"));
 }
 
 VggtPredictor::~VggtPredictor() = default;
@@ -140,6 +168,9 @@ VggtPredictor::~VggtPredictor() = default;
 const VggtConfig& VggtPredictor::config() const { return impl_->config; }
 ComputeDevice VggtPredictor::device() const { return impl_->device; }
 Precision VggtPredictor::precision() const { return impl_->precision; }
+bool VggtPredictor::heads_in_compute_precision() const {
+  return impl_->heads_low;
+}
 const std::filesystem::path& VggtPredictor::weights_path() const {
   return impl_->weights_path;
 }

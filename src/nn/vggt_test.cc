@@ -3,9 +3,11 @@
 #include "vggt_slam/nn/vggt.h"
 
 #include <gtest/gtest.h>
+#include <torch/version.h>
 
 #include <cmath>
 #include <fstream>
+#include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "vggt_slam/io/safetensors.h"
@@ -23,7 +25,7 @@ VggtOptions TinyOptions() {
   VggtOptions options;
   options.model_path = Fixture("vggt_tiny.weights.safetensors");
   options.model_config = "models/configs/vggt-tiny-test.json";
-  options.device = ComputeDevice::kCpu;
+  options.device = ParseComputeDevice(testing::TestDeviceName());
   options.precision = Precision::kFp32;
   return options;
 }
@@ -59,7 +61,7 @@ TEST(VggtPredictorTest, PredictMatchesTheReferenceModel) {
   VggtOptions options = TinyOptions();
   options.point_head = true;
   const VggtPredictor predictor(options);
-  EXPECT_EQ(predictor.device(), ComputeDevice::kCpu);
+  EXPECT_EQ(predictor.device(), ParseComputeDevice(testing::TestDeviceName()));
   EXPECT_EQ(predictor.precision(), Precision::kFp32);
   const auto io = SafetensorsFile::Open(Fixture("vggt_tiny.io.safetensors"));
   const VggtPrediction p = predictor.Predict(Frames(*io, "images"));
@@ -105,23 +107,72 @@ TEST(VggtPredictorTest, MatchScoreOfBothFixturePairs) {
   }
 }
 
-TEST(VggtPredictorTest, Bf16RunStaysCloseToFloat32) {
+double MaxRelDiff(const std::vector<float>& a, const std::vector<float>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  if (a.size() != b.size()) return INFINITY;
+  double worst = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    worst = std::max(
+        worst, std::abs(static_cast<double>(a[i]) - b[i]) / std::abs(b[i]));
+  }
+  return worst;
+}
+
+// bf16 against the float32 reference, in both head precisions. The bounds
+// are about twice the errors measured on this fixture (see the printed
+// values): pose_enc 0.012 / 0.012, depth relative 0.031 / 0.047 with heads
+// in fp32 / bf16.
+struct Bf16Case {
+  HeadPrecision heads;
+  double pose_bound;
+  double depth_rel_bound;
+};
+
+class Bf16Test : public ::testing::TestWithParam<Bf16Case> {};
+
+TEST_P(Bf16Test, StaysCloseToFloat32) {
   VggtOptions options = TinyOptions();
   options.precision = Precision::kBf16;
+  options.heads_precision = GetParam().heads;
   const VggtPredictor predictor(options);
   EXPECT_EQ(predictor.precision(), Precision::kBf16);
   const auto io = SafetensorsFile::Open(Fixture("vggt_tiny.io.safetensors"));
   const VggtPrediction p = predictor.Predict(Frames(*io, "images"));
-  // bfloat16 keeps 8 significant bits: about 0.4 % per rounding.
-  EXPECT_LT(MaxAbsDiff(p.pose_enc, Floats(*io, "pose_enc")), 0.05);
-  const std::vector<float> depth = Floats(*io, "depth");
-  double worst_rel = 0;
-  for (size_t i = 0; i < depth.size(); ++i) {
-    worst_rel = std::max(
-        worst_rel,
-        std::abs(static_cast<double>(p.depth[i]) - depth[i]) / depth[i]);
+  const double pose = MaxAbsDiff(p.pose_enc, Floats(*io, "pose_enc"));
+  const double depth = MaxRelDiff(p.depth, Floats(*io, "depth"));
+  std::cout << "  heads " << HeadPrecisionName(GetParam().heads)
+            << " (in compute precision: "
+            << predictor.heads_in_compute_precision() << "): pose_enc max abs "
+            << pose << ", depth max rel " << depth << "\n";
+  EXPECT_LT(pose, GetParam().pose_bound);
+  EXPECT_LT(depth, GetParam().depth_rel_bound);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Heads,
+    Bf16Test,
+    ::testing::Values(Bf16Case{HeadPrecision::kFp32, 0.025, 0.06},
+                      Bf16Case{HeadPrecision::kCompute, 0.025, 0.1}));
+
+TEST(VggtPredictorTest, HeadPrecisionResolves) {
+  VggtOptions options = TinyOptions();
+  options.precision = Precision::kFp32;
+  options.heads_precision = HeadPrecision::kCompute;
+  // fp32 compute: the heads are fp32 whatever is asked.
+  EXPECT_FALSE(VggtPredictor(options).heads_in_compute_precision());
+  options.precision = Precision::kBf16;
+  options.heads_precision = HeadPrecision::kFp32;
+  EXPECT_FALSE(VggtPredictor(options).heads_in_compute_precision());
+  options.heads_precision = HeadPrecision::kAuto;
+  const VggtPredictor automatic(options);
+  if (automatic.device() == ComputeDevice::kCuda) {
+    EXPECT_FALSE(automatic.heads_in_compute_precision());  // the reference's
+  } else {
+    // bf16 CPU convolutions exist from libtorch 2.0 on.
+    EXPECT_EQ(automatic.heads_in_compute_precision(), TORCH_VERSION_MAJOR >= 2);
   }
-  EXPECT_LT(worst_rel, 0.1);
+  EXPECT_EQ(ParseHeadPrecision("compute"), HeadPrecision::kCompute);
+  EXPECT_THROW(ParseHeadPrecision("bf16"), InputError);
 }
 
 TEST(VggtPredictorTest, RejectsBadInputsClearly) {
@@ -146,9 +197,11 @@ TEST(VggtPredictorTest, RejectsBadInputsClearly) {
         std::string::npos)
         << error.what();
   }
-  VggtOptions fp16 = TinyOptions();
-  fp16.precision = Precision::kFp16;
-  EXPECT_THROW(VggtPredictor{fp16}, InputError);
+  if (predictor.device() == ComputeDevice::kCpu) {
+    VggtOptions fp16 = TinyOptions();
+    fp16.precision = Precision::kFp16;
+    EXPECT_THROW(VggtPredictor{fp16}, InputError);
+  }
 }
 
 }  // namespace

@@ -42,8 +42,13 @@ class TorchCheckpoint final : public TensorSource {
   using RecordReader =
       std::function<std::string(const std::string& key, uint64_t num_bytes)>;
 
+  // The largest data.pkl accepted. A real state_dict pickle (VGGT-1B: about
+  // 1800 tensors) is far smaller.
+  static constexpr size_t kMaxPickleBytes = size_t{64} << 20;
+
   // Reads and validates the checkpoint at `path`. Throws InputError on a
-  // file that is not a torch zip checkpoint, a damaged archive (truncation,
+  // file that is not a torch zip checkpoint (and on any file in a build
+  // without libzip), a damaged archive (truncation,
   // CRC mismatch), a malformed pickle or out-of-range tensor geometry.
   static std::shared_ptr<const TorchCheckpoint> Open(
       const std::filesystem::path& path);

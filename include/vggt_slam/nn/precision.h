@@ -1,6 +1,7 @@
 // Device and numeric-precision choices for running the networks.
 #pragma once
 
+#include <cstddef>
 #include <string>
 
 namespace vggt_slam {
@@ -30,5 +31,17 @@ Precision ResolvePrecision(Precision requested,
                            ComputeDevice resolved_device,
                            int cuda_compute_major,
                            const CpuFeatures& cpu);
+
+// What libtorch was built with, e.g. "libtorch 2.11.0 with CUDA 13.0" or
+// "libtorch 1.13.0 (CPU only)".
+std::string TorchBuildDescription();
+
+// The most bytes libtorch's CUDA allocator held for tensors on the current
+// device since the process started or the last reset; 0 without CUDA.
+size_t PeakCudaMemoryBytes();
+void ResetPeakCudaMemory();
+// Waits until all queued work on the current CUDA device is done (for
+// timing); no-op without CUDA.
+void SynchronizeCuda();
 
 }  // namespace vggt_slam

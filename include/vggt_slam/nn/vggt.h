@@ -17,6 +17,19 @@
 
 namespace vggt_slam {
 
+// Precision of the camera and DPT heads.
+enum class HeadPrecision {
+  // On the CPU the compute precision where this libtorch has its CPU
+  // convolutions (2.x: bf16 ConvTranspose2d; 1.13: fp32); on CUDA fp32, as
+  // the reference (VGGT.forward disables CUDA autocast for the heads).
+  kAuto,
+  kFp32,     // always float32
+  kCompute,  // always the compute precision (fp32 where it is unsupported)
+};
+// "auto" | "fp32" | "compute"; InputError naming the valid values otherwise.
+HeadPrecision ParseHeadPrecision(const std::string& name);
+const char* HeadPrecisionName(HeadPrecision precision);
+
 struct VggtOptions {
   // safetensors checkpoint; empty = the config's weights file in the default
   // weights folder (DefaultWeightsDir()).
@@ -28,9 +41,7 @@ struct VggtOptions {
   bool depth_head = true;                       // run the depth head
   bool point_head = false;                      // run the point head
   int dpt_frames_per_chunk = 8;  // frames per DPT pass (<= 0: all at once)
-  // The heads run in float32 like the reference (VGGT.forward disables
-  // autocast for them); true runs them in the compute precision instead.
-  bool heads_in_compute_precision = false;
+  HeadPrecision heads_precision = HeadPrecision::kAuto;
   int num_threads = 0;  // CPU threads for libtorch (0 = its default)
 
   bool Check(std::string* why) const;
@@ -91,6 +102,8 @@ class VggtPredictor {
   const VggtConfig& config() const;
   ComputeDevice device() const;  // resolved (never kAuto)
   Precision precision() const;   // resolved (never kAuto)
+  // Whether the heads run in precision() (else in fp32), resolved.
+  bool heads_in_compute_precision() const;
   const std::filesystem::path& weights_path() const;
 
  private:

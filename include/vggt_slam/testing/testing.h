@@ -13,6 +13,10 @@ std::filesystem::path SharedDir();
 // A path inside SharedDir(), e.g. SharedPath("data/tum_fr1").
 std::filesystem::path SharedPath(const std::string& relative);
 
+// The device the network tests run on: "cuda" when $VGGT_SLAM_TEST_DEVICE is
+// "cuda" (scripts/gpu_check.sh), else "cpu".
+std::string TestDeviceName();
+
 // The project's source and build folders.
 std::filesystem::path SourceDir();
 std::filesystem::path BinaryDir();
