@@ -26,6 +26,14 @@ vggt_slam_add_library(nn
 if(TORCH_CUDA_LIBRARIES)
   target_compile_definitions(vggt_slam_nn PRIVATE VGGT_SLAM_WITH_CUDA=1)
 endif()
+# The torch wheels' libtorch.so and libtorch_cpu.so export copies of
+# libstdc++ functions they link statically (std::filesystem among them;
+# pytorch/pytorch#133437). Listed before libstdc++.so in an executable's
+# NEEDED entries they win symbol lookup, and their std::filesystem::remove_all
+# jumps to address 0. Every executable that links nn therefore names
+# libstdc++ first.
+target_link_options(vggt_slam_nn INTERFACE
+  "SHELL:-Wl,--push-state,--no-as-needed -lstdc++ -Wl,--pop-state")
 
 vggt_slam_add_test(nn_vggt_config_test SOURCES vggt_config_test.cc
   DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS unit)

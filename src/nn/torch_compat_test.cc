@@ -7,9 +7,23 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 namespace vggt_slam::nn {
 namespace {
+
+// The torch wheels export statically linked copies of libstdc++'s
+// std::filesystem; nn's link options make the executable bind to
+// libstdc++.so instead, without which this call jumped to address 0.
+TEST(TorchWheelLinkTest, FilesystemCallsBindToLibstdcxx) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::temp_directory_path() / "vggt_slam_fs_link_test";
+  fs::create_directories(root / "a" / "b");
+  std::ofstream(root / "a" / "b" / "file.txt") << "x";
+  EXPECT_EQ(fs::remove_all(root), 4u);
+  EXPECT_FALSE(fs::exists(root));
+}
 
 at::Tensor Reference(const at::Tensor& q,
                      const at::Tensor& k,
