@@ -5,7 +5,7 @@
 
 #include "cli.h"
 #include "commands.h"
-#include "vggt_slam/frontend/image_retrieval.h"
+#include "vggt_slam/pipeline/image_retrieval.h"
 
 namespace vggt_slam::cli {
 

@@ -8,7 +8,7 @@
 #include "cli.h"
 #include "commands.h"
 #include "vggt_slam/backend/alignment.h"
-#include "vggt_slam/sim/simulate.h"
+#include "vggt_slam/pipeline/simulate.h"
 
 namespace vggt_slam::cli {
 

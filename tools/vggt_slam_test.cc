@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "vggt_slam/testing/elf.h"
 #include "vggt_slam/testing/testing.h"
 
 namespace vggt_slam {
@@ -36,22 +37,6 @@ std::vector<std::string> ListedCommands() {
   return names;
 }
 
-std::vector<std::string> NeededLibraries(const fs::path& executable) {
-  const testing::CommandResult dynamic =
-      testing::RunCommand("readelf -d " + Quoted(executable));
-  EXPECT_EQ(dynamic.exit_code, 0) << dynamic.err;
-  std::vector<std::string> needed;
-  std::istringstream lines(dynamic.out);
-  std::string line;
-  while (std::getline(lines, line)) {
-    const size_t open = line.find("(NEEDED)");
-    if (open == std::string::npos) continue;
-    const size_t begin = line.find('[');
-    needed.push_back(line.substr(begin + 1, line.find(']') - begin - 1));
-  }
-  return needed;
-}
-
 TEST(VggtSlamTest, EveryListedCommandRunsItsHelp) {
   const std::vector<std::string> names = ListedCommands();
   ASSERT_GE(names.size(), 7u);
@@ -64,7 +49,8 @@ TEST(VggtSlamTest, EveryListedCommandRunsItsHelp) {
 }
 
 TEST(VggtSlamTest, FastExecutableLoadsNoneOfTheSlowLibraries) {
-  const std::vector<std::string> light = NeededLibraries(testing::CliPath());
+  const std::vector<std::string> light =
+      testing::NeededLibraries(testing::CliPath());
   ASSERT_FALSE(light.empty());
   for (const std::string& library : light) {
     for (const char* slow : {"torch",
@@ -79,8 +65,8 @@ TEST(VggtSlamTest, FastExecutableLoadsNoneOfTheSlowLibraries) {
     }
   }
   // The full executable is where they went.
-  const std::vector<std::string> full =
-      NeededLibraries(testing::CliPath().parent_path() / "vggt-slam-full");
+  const std::vector<std::string> full = testing::NeededLibraries(
+      testing::CliPath().parent_path() / "vggt-slam-full");
   EXPECT_THAT(full, ::testing::Contains(HasSubstr("torch")));
 }
 

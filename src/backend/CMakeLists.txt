@@ -3,7 +3,7 @@
 # public headers (sl4_factor.h is private to this folder).
 vggt_slam_add_library(backend
   SOURCES sl4.cc sl4_factor.cc alignment.cc submap_graph.cc reconstruction.cc
-  PUBLIC_DEPS vggt_slam::frontend vggt_slam::geometry vggt_slam::util Eigen3::Eigen
+  PUBLIC_DEPS vggt_slam::frontend_types vggt_slam::geometry vggt_slam::util Eigen3::Eigen
   PRIVATE_DEPS Ceres::ceres)
 
 set(backend_test_deps vggt_slam::backend Ceres::ceres)

@@ -1,6 +1,8 @@
 # Module pipeline: `vggt-slam reconstruct` (docs/pipeline.md): input listing,
 # submap assembly, the VGGT and simulator predictors, the per-submap cache,
-# orchestration and the report.
+# orchestration and the report; the SALAD adapters (the one place where nn
+# meets the frontend interfaces, beside the VGGT one) and the `simulate` driver
+# that feeds the simulator to the back end.
 vggt_slam_add_library(pipeline
   SOURCES
     image_input.cc
@@ -10,8 +12,12 @@ vggt_slam_add_library(pipeline
     sim_predictor.cc
     reconstruct.cc
     report.cc
+    salad_descriptor_extractor.cc
+    image_retrieval.cc
+    simulate.cc
   PUBLIC_DEPS
     vggt_slam::backend
+    vggt_slam::eval
     vggt_slam::frontend
     vggt_slam::io
     vggt_slam::nn
@@ -36,3 +42,10 @@ vggt_slam_add_test(pipeline_vggt_submap_predictor_test
   DEPS vggt_slam::pipeline LABELS parity)
 vggt_slam_add_test(pipeline_reconstruct_test SOURCES reconstruct_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_image_retrieval_test SOURCES image_retrieval_test.cc
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_salad_descriptor_extractor_test
+  SOURCES salad_descriptor_extractor_test.cc
+  DEPS vggt_slam::pipeline vggt_slam::io LABELS parity)
+vggt_slam_add_test(pipeline_simulate_test SOURCES simulate_test.cc
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)

@@ -11,7 +11,7 @@
 #include <sstream>
 
 #include "vggt_slam/backend/reconstruction.h"
-#include "vggt_slam/frontend/salad_descriptor_extractor.h"
+#include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/io/network_grid.h"
 #include "vggt_slam/nn/preprocess.h"

@@ -1,4 +1,4 @@
-#include "vggt_slam/frontend/image_retrieval.h"
+#include "vggt_slam/pipeline/image_retrieval.h"
 
 #include <cstring>
 #include <nlohmann/json.hpp>

@@ -1,4 +1,4 @@
-#include "vggt_slam/sim/simulate.h"
+#include "vggt_slam/pipeline/simulate.h"
 
 #include <gtest/gtest.h>
 

@@ -1,6 +1,6 @@
 // The SALAD adapter on the fixture images of ../shared/fixtures/salad: the
 // rows must be the reference model's descriptors (README tolerance 1e-6).
-#include "vggt_slam/frontend/salad_descriptor_extractor.h"
+#include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 
 #include <gtest/gtest.h>
 

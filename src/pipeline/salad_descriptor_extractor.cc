@@ -1,4 +1,4 @@
-#include "vggt_slam/frontend/salad_descriptor_extractor.h"
+#include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 
 #include "vggt_slam/util/error.h"
 
