@@ -11,6 +11,8 @@
 #include "vggt_slam/backend/sl4.h"
 #include "vggt_slam/geometry/rigid.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
+#include "vggt_slam/util/statistics.h"
 
 namespace vggt_slam {
 namespace {
@@ -126,18 +128,6 @@ std::string PixelNote(OverlapPixels set, int count, int min_pixels) {
              " with C > 0";
   }
   return "";
-}
-
-// Median as numpy computes it (mean of the two middle values for even n).
-double Median(std::vector<double> values) {
-  const size_t n = values.size();
-  const size_t middle = n / 2;
-  std::nth_element(values.begin(), values.begin() + middle, values.end());
-  const double upper = values[middle];
-  if (n % 2 == 1) return upper;
-  const double lower =
-      *std::max_element(values.begin(), values.begin() + middle);
-  return 0.5 * (lower + upper);
 }
 
 // Points of the selected pixels in each copy's camera, at most max_points of
@@ -333,23 +323,19 @@ const char* OverlapPixelsName(OverlapPixels pixels) {
 }
 
 bool AlignmentOptions::Check(std::string* why) const {
-  auto fail = [why](const std::string& message) {
-    if (why != nullptr) *why = message;
-    return false;
-  };
-  if (min_confident_pixels < 1)
-    return fail("min_confident_pixels must be >= 1");
-  if (max_points < 5) return fail("max_points must be >= 5");
-  if (ransac_iterations < 1) return fail("ransac_iterations must be >= 1");
-  if (!(ransac_confidence > 0.0 && ransac_confidence < 1.0)) {
-    return fail("ransac_confidence must be in (0, 1)");
-  }
-  if (!(ransac_inlier_fraction > 0.0)) {
-    return fail("ransac_inlier_fraction must be > 0");
-  }
-  if (!(planarity_threshold >= 0.0 && planarity_threshold < 1.0)) {
-    return fail("planarity_threshold must be in [0, 1)");
-  }
+  VGGT_SLAM_CHECK_OPTION(
+      min_confident_pixels >= 1, min_confident_pixels, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(max_points >= 5, max_points, ">= 5");
+  VGGT_SLAM_CHECK_OPTION(ransac_iterations >= 1, ransac_iterations, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(ransac_confidence > 0.0 && ransac_confidence < 1.0,
+                         ransac_confidence,
+                         "in (0, 1)");
+  VGGT_SLAM_CHECK_OPTION(
+      ransac_inlier_fraction > 0.0, ransac_inlier_fraction, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      planarity_threshold >= 0.0 && planarity_threshold < 1.0,
+      planarity_threshold,
+      "in [0, 1)");
   return true;
 }
 

@@ -28,65 +28,6 @@ Eigen::Matrix3d RandomIntrinsics(std::mt19937* rng) {
   return k;
 }
 
-TEST(RqDecomposition, FactorsRandomMatricesIntoUpperTimesOrthogonal) {
-  std::mt19937 rng(31);
-  std::uniform_real_distribution<double> uniform(-3.0, 3.0);
-  for (int trial = 0; trial < 200; ++trial) {
-    Eigen::Matrix3d m;
-    for (int i = 0; i < 9; ++i) m.data()[i] = uniform(rng);
-    if (std::abs(m.determinant()) < 1e-3) continue;
-    Eigen::Matrix3d upper;
-    Eigen::Matrix3d rotation;
-    RqDecomposition(m, &upper, &rotation, "random");
-    EXPECT_LT((upper * rotation - m).norm(), 1e-12 * m.norm());
-    EXPECT_EQ(upper(1, 0), 0.0);
-    EXPECT_EQ(upper(2, 0), 0.0);
-    EXPECT_EQ(upper(2, 1), 0.0);
-    for (int i = 0; i < 3; ++i) EXPECT_GT(upper(i, i), 0.0);
-    EXPECT_LT(
-        (rotation * rotation.transpose() - Eigen::Matrix3d::Identity()).norm(),
-        1e-12);
-    EXPECT_NEAR(
-        rotation.determinant(), m.determinant() > 0 ? 1.0 : -1.0, 1e-12);
-  }
-}
-
-TEST(DecomposeProjection, RecoversRandomCamerasUpToTheProjectiveScale) {
-  std::mt19937 rng(32);
-  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
-  for (int trial = 0; trial < 200; ++trial) {
-    const Eigen::Matrix3d k = RandomIntrinsics(&rng);
-    const Eigen::Matrix3d r = RandomRotation(&rng);
-    const Eigen::Vector3d t(
-        5 * uniform(rng), 5 * uniform(rng), 5 * uniform(rng));
-    // Any non-zero scale, negative ones included.
-    const double lambda =
-        (trial % 2 == 0 ? 1.0 : -1.0) * (0.01 + 10 * (uniform(rng) + 1));
-    Matrix34d p;
-    p.leftCols<3>() = k * r;
-    p.col(3) = k * t;
-    const ProjectiveCamera camera = DecomposeProjection(lambda * p, "camera");
-    EXPECT_LT((camera.intrinsics - k).norm(), 1e-9 * k.norm()) << trial;
-    EXPECT_EQ(camera.intrinsics(2, 2), 1.0);
-    EXPECT_NEAR(camera.cam_from_world.linear().determinant(), 1.0, 1e-12);
-    EXPECT_LT((camera.cam_from_world.linear() - r).norm(), 1e-10);
-    EXPECT_LT((camera.cam_from_world.translation() - t).norm(), 1e-9);
-  }
-}
-
-TEST(DecomposeProjection, RejectsSingularProjections) {
-  Matrix34d p = Matrix34d::Zero();
-  p(0, 0) = 1.0;
-  p(1, 1) = 1.0;
-  try {
-    DecomposeProjection(p, "node 3 (submap 0, frame 3)");
-    FAIL() << "expected InputError";
-  } catch (const InputError& error) {
-    EXPECT_NE(std::string(error.what()).find("node 3 (submap 0, frame 3)"),
-              std::string::npos);
-  }
-}
-
 TEST(NodeProjection, OfARigidNodeIsTheCameraMatrix) {
   std::mt19937 rng(33);
   const Eigen::Matrix3d k = RandomIntrinsics(&rng);

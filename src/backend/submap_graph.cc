@@ -15,6 +15,7 @@
 
 #include "sl4_factor.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 #include "vggt_slam/util/timer.h"
 
 namespace vggt_slam {
@@ -103,33 +104,33 @@ const char* EdgeKindName(EdgeKind kind) {
 }
 
 bool SolverOptions::Check(std::string* why) const {
-  if (max_iterations < 1) return Fail(why, "max_iterations must be >= 1");
-  if (!(relative_function_tolerance >= 0.0)) {
-    return Fail(why, "relative_function_tolerance must be >= 0");
-  }
-  if (!(absolute_function_tolerance >= 0.0)) {
-    return Fail(why, "absolute_function_tolerance must be >= 0");
-  }
-  if (!(initial_lambda > 0.0)) return Fail(why, "initial_lambda must be > 0");
-  if (!(skip_cost_tolerance >= 0.0)) {
-    return Fail(why, "skip_cost_tolerance must be >= 0");
-  }
-  if (num_threads < 1) return Fail(why, "num_threads must be >= 1");
+  VGGT_SLAM_CHECK_OPTION(max_iterations >= 1, max_iterations, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(
+      relative_function_tolerance >= 0.0, relative_function_tolerance, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(
+      absolute_function_tolerance >= 0.0, absolute_function_tolerance, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(initial_lambda > 0.0, initial_lambda, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      skip_cost_tolerance >= 0.0, skip_cost_tolerance, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(num_threads >= 1, num_threads, ">= 1");
   return true;
 }
 
 bool BackendOptions::Check(std::string* why) const {
-  if (!alignment.Check(why) || !solver.Check(why)) return false;
-  if (!(sigma > 0.0) || !std::isfinite(sigma)) {
-    return Fail(why, "sigma must be a positive finite number");
-  }
-  if (!(conf_threshold_percent >= 0.0 && conf_threshold_percent <= 100.0)) {
-    return Fail(why, "conf_threshold_percent must be in [0, 100]");
-  }
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(alignment);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(solver);
+  VGGT_SLAM_CHECK_OPTION(
+      sigma > 0.0 && std::isfinite(sigma), sigma, "a positive finite number");
+  VGGT_SLAM_CHECK_OPTION(
+      conf_threshold_percent >= 0.0 && conf_threshold_percent <= 100.0,
+      conf_threshold_percent,
+      "in [0, 100]");
   if (jacobians == JacobianMode::kAutoDiff && chart == BetweenChart::kLog) {
     return Fail(why,
-                "automatic differentiation supports the first-order chart "
-                "only (the matrix logarithm has no Jet version)");
+                std::string("chart must be first-order with automatic "
+                            "differentiation (got ") +
+                    BetweenChartName(chart) +
+                    "; the matrix logarithm has no Jet version)");
   }
   return true;
 }

@@ -10,6 +10,7 @@
 
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 namespace {
@@ -180,30 +181,26 @@ double EvaluationOptions::MaxTimeDiff() const {
 }
 
 bool EvaluationOptions::Check(std::string* why) const {
-  const auto fail = [&](const std::string& reason) {
-    if (why) *why = reason;
-    return false;
-  };
-  if (max_time_diff_s &&
-      !(std::isfinite(*max_time_diff_s) && *max_time_diff_s >= 0.0)) {
-    return fail("max_time_diff must be a finite number >= 0 (seconds), got " +
-                Number(*max_time_diff_s));
-  }
-  if (!std::isfinite(time_offset_s)) {
-    return fail("time_offset must be a finite number of seconds");
-  }
-  if (rpe_delta) {
-    if (!(std::isfinite(*rpe_delta) && *rpe_delta > 0.0)) {
-      return fail("rpe_delta must be a positive number, got " +
-                  Number(*rpe_delta));
-    }
-    if (rpe_unit == RpeUnit::kFrames && std::floor(*rpe_delta) != *rpe_delta) {
-      return fail(
-          "rpe_delta must be a whole number of frames with rpe_unit frames, "
-          "got " +
-          Number(*rpe_delta));
-    }
-  }
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      !max_time_diff_s ||
+          (std::isfinite(*max_time_diff_s) && *max_time_diff_s >= 0.0),
+      "max_time_diff",
+      Number(*max_time_diff_s),
+      "a finite number >= 0 (seconds)");
+  VGGT_SLAM_CHECK_OPTION_NAMED(std::isfinite(time_offset_s),
+                               "time_offset",
+                               Number(time_offset_s),
+                               "a finite number of seconds");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      !rpe_delta || (std::isfinite(*rpe_delta) && *rpe_delta > 0.0),
+      "rpe_delta",
+      Number(*rpe_delta),
+      "a positive number");
+  VGGT_SLAM_CHECK_OPTION_NAMED(!rpe_delta || rpe_unit != RpeUnit::kFrames ||
+                                   std::floor(*rpe_delta) == *rpe_delta,
+                               "rpe_delta",
+                               Number(*rpe_delta),
+                               "a whole number of frames with rpe_unit frames");
   return true;
 }
 
@@ -281,17 +278,13 @@ EvaluationResult EvaluateTrajectories(const EvaluationOptions& options,
       break;
   }
 
-  const Sim3d& sim3 = result.groundtruth_from_estimate;
-  result.aligned_estimate_positions =
-      ((sim3.scale * sim3.rotation) * estimate_positions).colwise() +
-      sim3.translation;
-  result.ate_errors_m.resize(pairs);
-  for (size_t k = 0; k < pairs; ++k) {
-    result.ate_errors_m[k] = (result.aligned_estimate_positions.col(k) -
-                              result.groundtruth_positions.col(k))
-                                 .norm();
-  }
-  result.ate_m = ComputeErrorStatistics(result.ate_errors_m);
+  AbsoluteTrajectoryError ate =
+      ComputeAbsoluteTrajectoryError(estimate_positions,
+                                     result.groundtruth_positions,
+                                     result.groundtruth_from_estimate);
+  result.aligned_estimate_positions = std::move(ate.aligned_estimate_positions);
+  result.ate_errors_m = std::move(ate.errors_m);
+  result.ate_m = ate.stats;
   if (options.rpe_delta) {
     result.rpe = ComputeRpe(options, groundtruth, estimate, result);
   }

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/statistics.h"
 
 namespace vggt_slam {
 
@@ -24,15 +25,35 @@ ErrorStatistics ComputeErrorStatistics(const std::vector<double>& errors) {
     squared_deviations += (e - stats.mean) * (e - stats.mean);
   }
   stats.std = std::sqrt(squared_deviations / n);
-  std::vector<double> sorted = errors;
-  std::sort(sorted.begin(), sorted.end());
-  stats.min = sorted.front();
-  stats.max = sorted.back();
-  const size_t middle = sorted.size() / 2;
-  stats.median = sorted.size() % 2 == 1
-                     ? sorted[middle]
-                     : (sorted[middle - 1] + sorted[middle]) / 2.0;
+  const auto [min, max] = std::minmax_element(errors.begin(), errors.end());
+  stats.min = *min;
+  stats.max = *max;
+  stats.median = Median(errors);
   return stats;
+}
+
+AbsoluteTrajectoryError ComputeAbsoluteTrajectoryError(
+    const Eigen::Matrix3Xd& estimate_positions,
+    const Eigen::Matrix3Xd& groundtruth_positions,
+    const Sim3d& groundtruth_from_estimate) {
+  VGGT_SLAM_CHECK(estimate_positions.cols() == groundtruth_positions.cols(),
+                  estimate_positions.cols()
+                      << " estimate positions for "
+                      << groundtruth_positions.cols() << " ground-truth ones");
+  const Sim3d& sim3 = groundtruth_from_estimate;
+  AbsoluteTrajectoryError ate;
+  ate.aligned_estimate_positions =
+      ((sim3.scale * sim3.rotation) * estimate_positions).colwise() +
+      sim3.translation;
+  const Eigen::Index pairs = estimate_positions.cols();
+  ate.errors_m.resize(static_cast<size_t>(pairs));
+  for (Eigen::Index k = 0; k < pairs; ++k) {
+    ate.errors_m[k] =
+        (ate.aligned_estimate_positions.col(k) - groundtruth_positions.col(k))
+            .norm();
+  }
+  ate.stats = ComputeErrorStatistics(ate.errors_m);
+  return ate;
 }
 
 IndexPairs RpePairsByFrames(size_t count, size_t delta) {

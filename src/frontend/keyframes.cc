@@ -5,33 +5,25 @@
 #include <sstream>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 
 bool KeyframeSelectorOptions::Check(std::string* why) const {
-  std::ostringstream problem;
-  if (max_corners < 1)
-    problem << "max_corners must be >= 1";
-  else if (!(corner_quality > 0.0 && corner_quality < 1.0))
-    problem << "corner_quality must be in (0, 1)";
-  else if (!(corner_min_distance_px >= 0.0))
-    problem << "corner_min_distance_px must be >= 0";
-  else if (corner_block_size < 3)
-    problem << "corner_block_size must be >= 3";
-  else if (lk_window_px < 3)
-    problem << "lk_window_px must be >= 3";
-  else if (lk_max_level < 0)
-    problem << "lk_max_level must be >= 0";
-  else if (lk_max_iterations < 1)
-    problem << "lk_max_iterations must be >= 1";
-  else if (!(lk_epsilon > 0.0))
-    problem << "lk_epsilon must be > 0";
-  else if (min_tracked_corners < 1)
-    problem << "min_tracked_corners must be >= 1";
-  else if (!(min_disparity_px > 0.0))
-    problem << "min_disparity_px must be > 0";
-  if (why != nullptr) *why = problem.str();
-  return problem.str().empty();
+  VGGT_SLAM_CHECK_OPTION(max_corners >= 1, max_corners, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(corner_quality > 0.0 && corner_quality < 1.0,
+                         corner_quality,
+                         "in (0, 1)");
+  VGGT_SLAM_CHECK_OPTION(
+      corner_min_distance_px >= 0.0, corner_min_distance_px, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(corner_block_size >= 3, corner_block_size, ">= 3");
+  VGGT_SLAM_CHECK_OPTION(lk_window_px >= 3, lk_window_px, ">= 3");
+  VGGT_SLAM_CHECK_OPTION(lk_max_level >= 0, lk_max_level, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(lk_max_iterations >= 1, lk_max_iterations, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(lk_epsilon > 0.0, lk_epsilon, "> 0");
+  VGGT_SLAM_CHECK_OPTION(min_tracked_corners >= 1, min_tracked_corners, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(min_disparity_px > 0.0, min_disparity_px, "> 0");
+  return true;
 }
 
 KeyframeSelector::KeyframeSelector(const KeyframeSelectorOptions& options)

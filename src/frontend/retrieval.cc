@@ -7,6 +7,7 @@
 #include <tuple>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 
@@ -31,19 +32,14 @@ bool Better(const LoopCandidate& a, const LoopCandidate& b) {
 }  // namespace
 
 bool RetrievalOptions::Check(std::string* why) const {
-  const auto fail = [&](const std::string& message) {
-    if (why != nullptr) *why = message;
-    return false;
-  };
-  if (!(lc_threshold > 0) || !std::isfinite(lc_threshold)) {
-    return fail("lc_threshold must be a positive L2 distance");
-  }
-  if (max_loops < 0) return fail("max_loops must be >= 0");
-  if (exact_search_max_size < 0) {
-    return fail("exact_search_max_size must be >= 0");
-  }
-  if (approximate_trees < 1) return fail("approximate_trees must be >= 1");
-  if (approximate_checks < 1) return fail("approximate_checks must be >= 1");
+  VGGT_SLAM_CHECK_OPTION(lc_threshold > 0 && std::isfinite(lc_threshold),
+                         lc_threshold,
+                         "a positive, finite L2 distance");
+  VGGT_SLAM_CHECK_OPTION(max_loops >= 0, max_loops, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(
+      exact_search_max_size >= 0, exact_search_max_size, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(approximate_trees >= 1, approximate_trees, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(approximate_checks >= 1, approximate_checks, ">= 1");
   return true;
 }
 

@@ -11,6 +11,7 @@
 
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 namespace fs = std::filesystem;
@@ -86,14 +87,11 @@ DenseMap ReadColmapDenseMap(const fs::path& path) {
 }
 
 bool NormalEstimationOptions::Check(std::string* why) const {
-  std::ostringstream message;
-  if (step_px < 1) message << "normal step_px must be >= 1; ";
-  if (smoothing_radius_px < 0) message << "smoothing_radius_px must be >= 0; ";
-  if (!(max_relative_depth_jump > 0)) {
-    message << "max_relative_depth_jump must be > 0; ";
-  }
-  if (why) *why = message.str();
-  return message.str().empty();
+  VGGT_SLAM_CHECK_OPTION(step_px >= 1, step_px, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(smoothing_radius_px >= 0, smoothing_radius_px, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(
+      max_relative_depth_jump > 0, max_relative_depth_jump, "> 0");
+  return true;
 }
 
 DenseMap NormalMapFromDepth(const ImageF& depth,

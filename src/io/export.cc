@@ -15,6 +15,8 @@
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
 #include "vggt_slam/util/logging.h"
+#include "vggt_slam/util/options.h"
+#include "vggt_slam/util/statistics.h"
 #include "vggt_slam/util/string.h"
 
 namespace vggt_slam {
@@ -90,17 +92,6 @@ struct PreparedFrame {
     return true;
   }
 };
-
-double Median(std::vector<double> values) {
-  const size_t middle = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + middle, values.end());
-  double median = values[middle];
-  if (values.size() % 2 == 0) {
-    median = 0.5 * (median +
-                    *std::max_element(values.begin(), values.begin() + middle));
-  }
-  return median;
-}
 
 std::vector<PreparedFrame> PrepareFrames(const ExportInput& input,
                                          const ExportOptions& options) {
@@ -656,26 +647,27 @@ bool IsRotation(const Eigen::Matrix3d& rotation) {
 }  // namespace
 
 bool ExportOptions::Check(std::string* why) const {
-  std::ostringstream message;
-  if (!(voxel_size >= 0) || !std::isfinite(voxel_size)) {
-    message << "--voxel_size must be >= 0 (0 keeps every point); ";
-  }
-  if (max_sparse_points < 1) message << "--max_sparse_points must be >= 1; ";
-  if (trajectory_format != TrajectoryFormat::kTum &&
-      trajectory_format != TrajectoryFormat::kKitti) {
-    message << "--trajectory_format must be tum or kitti; ";
-  }
-  if (track_grid_step_px < 1) message << "track_grid_step_px must be >= 1; ";
-  if (track_window_keyframes < 1) {
-    message << "track_window_keyframes must be >= 1; ";
-  }
-  if (!(track_depth_tolerance > 0) || !(track_depth_tolerance < 1)) {
-    message << "track_depth_tolerance must be in (0, 1); ";
-  }
-  std::string normals_why;
-  if (!normals.Check(&normals_why)) message << normals_why;
-  if (why) *why = message.str();
-  return message.str().empty();
+  // The first three are named by their flags (`vggt-slam reconstruct`).
+  VGGT_SLAM_CHECK_OPTION_NAMED(voxel_size >= 0 && std::isfinite(voxel_size),
+                               "--voxel_size",
+                               voxel_size,
+                               ">= 0 (0 keeps every point)");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      max_sparse_points >= 1, "--max_sparse_points", max_sparse_points, ">= 1");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      trajectory_format == TrajectoryFormat::kTum ||
+          trajectory_format == TrajectoryFormat::kKitti,
+      "--trajectory_format",
+      TrajectoryFormatName(trajectory_format),
+      "tum or kitti");
+  VGGT_SLAM_CHECK_OPTION(track_grid_step_px >= 1, track_grid_step_px, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(
+      track_window_keyframes >= 1, track_window_keyframes, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(track_depth_tolerance > 0 && track_depth_tolerance < 1,
+                         track_depth_tolerance,
+                         "in (0, 1)");
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(normals);
+  return true;
 }
 
 void CheckExportFolder(const fs::path& output, bool overwrite) {

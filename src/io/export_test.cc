@@ -153,11 +153,17 @@ TEST(Export, OptionsCheckNamesTheBadFlag) {
   ExportOptions options;
   std::string why;
   EXPECT_TRUE(options.Check(&why)) << why;
+  // The first rule that fails is reported, with the flag and the bad value.
   options.voxel_size = -1;
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_NE(why.find("--voxel_size must be >= 0"), std::string::npos) << why;
+  EXPECT_NE(why.find("(got -1)"), std::string::npos) << why;
+  options = ExportOptions();
   options.max_sparse_points = 0;
   EXPECT_FALSE(options.Check(&why));
-  EXPECT_NE(why.find("--voxel_size"), std::string::npos);
-  EXPECT_NE(why.find("--max_sparse_points"), std::string::npos);
+  EXPECT_NE(why.find("--max_sparse_points must be >= 1 (got 0)"),
+            std::string::npos)
+      << why;
   options = ExportOptions();
   options.trajectory_format = TrajectoryFormat::kSevenScenes;
   EXPECT_FALSE(options.Check(&why));

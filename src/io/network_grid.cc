@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/image.h"
 
 namespace vggt_slam {
 
@@ -15,16 +16,8 @@ Eigen::Vector2d NetworkGridMapping::GridToOriginal(
 int PreprocessedHeight(int original_width,
                        int original_height,
                        int grid_width) {
-  VGGT_SLAM_CHECK(original_width > 0 && original_height > 0 && grid_width > 0,
-                  "image sizes must be positive");
-  // Same operation order as the reference loader, so that exact halves (e.g.
-  // 148x106 -> 26.5) round the same way; nearbyint rounds half to even in
-  // the default rounding mode, like Python's round.
-  const double rows_in_patches =
-      static_cast<double>(original_height) *
-      (static_cast<double>(grid_width) / static_cast<double>(original_width)) /
-      14.0;
-  return static_cast<int>(std::nearbyint(rows_in_patches)) * 14;
+  return ResizedSideRoundedToMultiple(
+      original_height, original_width, grid_width, 14);
 }
 
 NetworkGridMapping ComputeNetworkGridMapping(int original_width,
@@ -77,6 +70,16 @@ std::array<double, 4> PinholeAtOriginalResolution(
           k(1, 1) / mapping.scale_y,
           (k(0, 2) + 0.5) / mapping.scale_x,
           (k(1, 2) + 0.5 + mapping.crop_top_px) / mapping.scale_y};
+}
+
+Eigen::Matrix3d IntrinsicsOnGrid(const NetworkGridMapping& mapping,
+                                 const std::array<double, 4>& pinhole) {
+  Eigen::Matrix3d k = Eigen::Matrix3d::Identity();
+  k(0, 0) = pinhole[0] * mapping.scale_x;
+  k(1, 1) = pinhole[1] * mapping.scale_y;
+  k(0, 2) = pinhole[2] * mapping.scale_x - 0.5;
+  k(1, 2) = pinhole[3] * mapping.scale_y - 0.5 - mapping.crop_top_px;
+  return k;
 }
 
 }  // namespace vggt_slam

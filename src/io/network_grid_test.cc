@@ -60,6 +60,20 @@ TEST(NetworkGrid, PinholeProjectsLikeTheGridCameraMappedBack) {
   }
 }
 
+TEST(NetworkGrid, IntrinsicsOnGridInvertsPinholeAtOriginalResolution) {
+  // A portrait image, so that the crop enters too.
+  const NetworkGridMapping mapping =
+      ComputeNetworkGridMapping(480, 640, 518, 518, "test");
+  ASSERT_GT(mapping.crop_top_px, 0);
+  const std::array<double, 4> pinhole = {525.0, 520.0, 239.5, 319.5};
+  const Eigen::Matrix3d k_grid = IntrinsicsOnGrid(mapping, pinhole);
+  EXPECT_EQ(k_grid(0, 1), 0.0);
+  EXPECT_EQ(k_grid(2, 2), 1.0);
+  const std::array<double, 4> back =
+      PinholeAtOriginalResolution(mapping, k_grid);
+  for (int i = 0; i < 4; ++i) EXPECT_NEAR(back[i], pinhole[i], 1e-9) << i;
+}
+
 TEST(NetworkGrid, IdentityWhenTheGridIsTheImage) {
   const NetworkGridMapping mapping =
       ComputeNetworkGridMapping(640, 480, 640, 480, "test");

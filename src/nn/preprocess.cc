@@ -1,27 +1,19 @@
 #include "vggt_slam/nn/preprocess.h"
 
 #include <algorithm>
-#include <cfenv>
 #include <cmath>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/image.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 namespace {
 
-// Python 3's round() on a float: round half to even. nearbyint honours the
-// current rounding mode, which is round-to-nearest-even unless changed.
-int RoundHalfEven(double value) {
-  VGGT_SLAM_CHECK(std::fegetround() == FE_TONEAREST,
-                  "the floating-point rounding mode was changed");
-  return static_cast<int>(std::nearbyint(value));
-}
-
-// round(side * (target / other) / multiple) * multiple, in the reference's
-// float64 operation order.
+// round(side * (target / other) / multiple) * multiple (util/image.h).
 int RoundedSide(int side, int other, const PreprocessOptions& options) {
-  const double ratio = static_cast<double>(options.target_size) / other;
-  return RoundHalfEven(side * ratio / options.multiple) * options.multiple;
+  return ResizedSideRoundedToMultiple(
+      side, other, options.target_size, options.multiple);
 }
 
 // Pastes `image` (3, h, w) centred into a white (3, height, width) canvas:
@@ -59,10 +51,10 @@ PreprocessMode ParsePreprocessMode(const std::string& name) {
 }
 
 bool PreprocessOptions::Check(std::string* why) const {
-  if (target_size <= 0 || multiple <= 0 || target_size % multiple != 0) {
-    if (why) *why = "target_size must be a positive multiple of multiple";
-    return false;
-  }
+  VGGT_SLAM_CHECK_OPTION(multiple > 0, multiple, "> 0");
+  VGGT_SLAM_CHECK_OPTION(target_size > 0 && target_size % multiple == 0,
+                         target_size,
+                         "a positive multiple of `multiple`");
   return true;
 }
 

@@ -11,14 +11,13 @@
 #include "vggt_slam/io/tensor_source.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/logging.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 
 bool SaladOptions::Check(std::string* why) const {
-  if (batch_size < 1 || num_threads < 0) {
-    if (why) *why = "batch_size must be >= 1 and num_threads >= 0";
-    return false;
-  }
+  VGGT_SLAM_CHECK_OPTION(batch_size >= 1, batch_size, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(num_threads >= 0, num_threads, ">= 0 (0: default)");
   return true;
 }
 

@@ -2,6 +2,7 @@
 
 #include "config_json.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 namespace {
@@ -26,19 +27,18 @@ VitConfig SaladConfig::DinoV2VitB14() {
 }
 
 bool SaladAggregatorConfig::Check(std::string* why) const {
-  if (num_channels <= 0 || num_clusters <= 0 || cluster_dim <= 0 ||
-      token_dim <= 0 || hidden_dim <= 0 || sinkhorn_iterations <= 0) {
-    return Fail(why,
-                "aggregator: num_channels, num_clusters, cluster_dim, "
-                "token_dim, hidden_dim and sinkhorn_iterations must be > 0");
-  }
+  VGGT_SLAM_CHECK_OPTION(num_channels > 0, num_channels, "> 0");
+  VGGT_SLAM_CHECK_OPTION(num_clusters > 0, num_clusters, "> 0");
+  VGGT_SLAM_CHECK_OPTION(cluster_dim > 0, cluster_dim, "> 0");
+  VGGT_SLAM_CHECK_OPTION(token_dim > 0, token_dim, "> 0");
+  VGGT_SLAM_CHECK_OPTION(hidden_dim > 0, hidden_dim, "> 0");
+  VGGT_SLAM_CHECK_OPTION(sinkhorn_iterations > 0, sinkhorn_iterations, "> 0");
   return true;
 }
 
 bool SaladConfig::Check(std::string* why) const {
-  std::string detail;
-  if (!backbone.Check(&detail)) return Fail(why, "backbone: " + detail);
-  if (!aggregator.Check(why)) return false;
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(backbone);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(aggregator);
   if (backbone.embed_dim != aggregator.num_channels) {
     return Fail(why, "aggregator.num_channels must equal backbone.embed_dim");
   }

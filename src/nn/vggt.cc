@@ -12,6 +12,7 @@
 #include "vggt_slam/io/safetensors.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/logging.h"
+#include "vggt_slam/util/options.h"
 #include "vggt_slam/util/string.h"
 #include "weights.h"
 
@@ -44,10 +45,7 @@ std::vector<float> ToVector(const at::Tensor& tensor) {
 }  // namespace
 
 bool VggtOptions::Check(std::string* why) const {
-  if (num_threads < 0) {
-    if (why) *why = "num_threads must be >= 0";
-    return false;
-  }
+  VGGT_SLAM_CHECK_OPTION(num_threads >= 0, num_threads, ">= 0 (0: default)");
   return true;
 }
 

@@ -2,6 +2,7 @@
 
 #include "config_json.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 namespace {
@@ -119,79 +120,70 @@ Json DptToJson(const DptHeadConfig& c) {
 }  // namespace
 
 bool VitConfig::Check(std::string* why) const {
-  if (patch_size <= 0 || image_size <= 0 || image_size % patch_size != 0) {
-    return Fail(why, "image_size must be a positive multiple of patch_size");
-  }
-  if (in_channels <= 0 || embed_dim <= 0 || depth < 0 || num_heads <= 0) {
-    return Fail(why,
-                "in_channels, embed_dim, num_heads must be > 0, depth >= 0");
-  }
-  if (embed_dim % num_heads != 0) {
-    return Fail(why, "embed_dim must be divisible by num_heads");
-  }
-  if (!(mlp_ratio > 0) || num_register_tokens < 0 || !(layer_norm_eps > 0) ||
-      interpolate_offset < 0) {
-    return Fail(why,
-                "mlp_ratio and layer_norm_eps must be > 0, "
-                "num_register_tokens and interpolate_offset >= 0");
-  }
+  VGGT_SLAM_CHECK_OPTION(patch_size > 0, patch_size, "> 0");
+  VGGT_SLAM_CHECK_OPTION(image_size > 0 && image_size % patch_size == 0,
+                         image_size,
+                         "a positive multiple of patch_size");
+  VGGT_SLAM_CHECK_OPTION(in_channels > 0, in_channels, "> 0");
+  VGGT_SLAM_CHECK_OPTION(embed_dim > 0, embed_dim, "> 0");
+  VGGT_SLAM_CHECK_OPTION(depth >= 0, depth, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(num_heads > 0, num_heads, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      embed_dim % num_heads == 0, embed_dim, "divisible by num_heads");
+  VGGT_SLAM_CHECK_OPTION(mlp_ratio > 0, mlp_ratio, "> 0");
+  VGGT_SLAM_CHECK_OPTION(num_register_tokens >= 0, num_register_tokens, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(layer_norm_eps > 0, layer_norm_eps, "> 0");
+  VGGT_SLAM_CHECK_OPTION(interpolate_offset >= 0, interpolate_offset, ">= 0");
   return true;
 }
 
 bool AggregatorConfig::Check(std::string* why) const {
-  if (embed_dim <= 0 || depth <= 0 || num_heads <= 0 ||
-      embed_dim % num_heads != 0) {
-    return Fail(why,
-                "aggregator: embed_dim, depth, num_heads must be > 0 and "
-                "embed_dim divisible by num_heads");
-  }
-  const int head_dim = embed_dim / num_heads;
-  if (rope_frequency > 0 && head_dim % 4 != 0) {
-    return Fail(why, "aggregator: 2-D RoPE needs head_dim divisible by 4");
-  }
-  if (!(mlp_ratio > 0) || num_register_tokens < 0 || !(layer_norm_eps > 0) ||
-      rope_frequency < 0) {
-    return Fail(why,
-                "aggregator: mlp_ratio, layer_norm_eps must be > 0, "
-                "num_register_tokens and rope_frequency >= 0");
-  }
+  VGGT_SLAM_CHECK_OPTION(embed_dim > 0, embed_dim, "> 0");
+  VGGT_SLAM_CHECK_OPTION(depth > 0, depth, "> 0");
+  VGGT_SLAM_CHECK_OPTION(num_heads > 0, num_heads, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      embed_dim % num_heads == 0, embed_dim, "divisible by num_heads");
+  VGGT_SLAM_CHECK_OPTION(rope_frequency >= 0, rope_frequency, ">= 0");
+  // 2-D RoPE rotates pairs of the two halves of each head.
+  VGGT_SLAM_CHECK_OPTION(
+      rope_frequency == 0 || (embed_dim / num_heads) % 4 == 0,
+      embed_dim / num_heads,
+      "divisible by 4 with 2-D RoPE (head_dim)");
+  VGGT_SLAM_CHECK_OPTION(mlp_ratio > 0, mlp_ratio, "> 0");
+  VGGT_SLAM_CHECK_OPTION(num_register_tokens >= 0, num_register_tokens, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(layer_norm_eps > 0, layer_norm_eps, "> 0");
   return true;
 }
 
 bool CameraHeadConfig::Check(std::string* why) const {
   if (!enabled) return true;
-  if (trunk_depth < 0 || num_heads <= 0 || num_iterations <= 0 ||
-      !(mlp_ratio > 0) || !(layer_norm_eps > 0) || !(adaln_eps > 0)) {
-    return Fail(why,
-                "camera_head: num_heads, num_iterations, mlp_ratio and eps "
-                "must be > 0, trunk_depth >= 0");
-  }
+  VGGT_SLAM_CHECK_OPTION(trunk_depth >= 0, trunk_depth, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(num_heads > 0, num_heads, "> 0");
+  VGGT_SLAM_CHECK_OPTION(num_iterations > 0, num_iterations, "> 0");
+  VGGT_SLAM_CHECK_OPTION(mlp_ratio > 0, mlp_ratio, "> 0");
+  VGGT_SLAM_CHECK_OPTION(layer_norm_eps > 0, layer_norm_eps, "> 0");
+  VGGT_SLAM_CHECK_OPTION(adaln_eps > 0, adaln_eps, "> 0");
   return true;
 }
 
 bool DptHeadConfig::Check(std::string* why) const {
   if (!enabled) return true;
-  if (features <= 0 || features % 2 != 0 || output_dim < 2) {
-    return Fail(why,
-                "DPT head: features must be a positive even number and "
-                "output_dim >= 2");
+  // The uv embedding splits features / 2 and every stage's channels in 4.
+  VGGT_SLAM_CHECK_OPTION(
+      features > 0 && (features / 2) % 4 == 0 && features % 2 == 0,
+      features,
+      "a positive multiple of 8");
+  VGGT_SLAM_CHECK_OPTION(output_dim >= 2, output_dim, ">= 2");
+  for (size_t i = 0; i < out_channels.size(); ++i) {
+    VGGT_SLAM_CHECK_OPTION(out_channels[i] > 0 && out_channels[i] % 4 == 0,
+                           out_channels[i],
+                           "a positive multiple of 4");
   }
-  for (int c : out_channels) {
-    if (c <= 0) return Fail(why, "DPT head: out_channels must be > 0");
+  for (size_t i = 0; i < intermediate_layers.size(); ++i) {
+    VGGT_SLAM_CHECK_OPTION(
+        intermediate_layers[i] >= 0, intermediate_layers[i], ">= 0");
   }
-  for (int layer : intermediate_layers) {
-    if (layer < 0) {
-      return Fail(why, "DPT head: intermediate_layers must be >= 0");
-    }
-  }
-  if ((features / 2) % 4 != 0 || out_channels[0] % 4 != 0 ||
-      out_channels[1] % 4 != 0 || out_channels[2] % 4 != 0 ||
-      out_channels[3] % 4 != 0) {
-    return Fail(why,
-                "DPT head: the uv embedding needs out_channels and "
-                "features/2 divisible by 4");
-  }
-  if (!(layer_norm_eps > 0)) return Fail(why, "DPT head: eps must be > 0");
+  VGGT_SLAM_CHECK_OPTION(layer_norm_eps > 0, layer_norm_eps, "> 0");
   return true;
 }
 
@@ -203,12 +195,11 @@ DptHeadConfig VggtConfig::PointHeadDefaults() {
 }
 
 bool VggtConfig::Check(std::string* why) const {
-  std::string detail;
-  if (!patch_embed.Check(&detail)) return Fail(why, "patch_embed: " + detail);
-  if (!aggregator.Check(why) || !camera_head.Check(why) ||
-      !depth_head.Check(why) || !point_head.Check(why)) {
-    return false;
-  }
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(patch_embed);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(aggregator);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(camera_head);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(depth_head);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(point_head);
   if (patch_embed.embed_dim != aggregator.embed_dim) {
     return Fail(why, "patch_embed.embed_dim must equal aggregator.embed_dim");
   }

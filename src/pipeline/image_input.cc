@@ -9,6 +9,7 @@
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
+#include "vggt_slam/util/options.h"
 #include "vggt_slam/util/string.h"
 
 namespace vggt_slam {
@@ -100,15 +101,14 @@ std::vector<InputImage> ListFolder(const fs::path& folder,
 }  // namespace
 
 bool ImageInputOptions::Check(std::string* why) const {
-  std::ostringstream problem;
-  if (image_stride < 1) {
-    problem << "--image_stride must be >= 1, got " << image_stride;
-  } else if (max_image_count < 0) {
-    problem << "--max_image_count must be >= 0 (0: no limit), got "
-            << max_image_count;
-  }
-  if (why != nullptr) *why = problem.str();
-  return problem.str().empty();
+  // Named by their flags: these options come from the command line.
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      image_stride >= 1, "--image_stride", image_stride, ">= 1");
+  VGGT_SLAM_CHECK_OPTION_NAMED(max_image_count >= 0,
+                               "--max_image_count",
+                               max_image_count,
+                               ">= 0 (0: no limit)");
+  return true;
 }
 
 ImageInputList ListInputImages(const fs::path& image_path,

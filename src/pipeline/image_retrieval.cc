@@ -9,23 +9,15 @@
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
 #include "vggt_slam/util/logging.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 
 bool ImageRetrievalOptions::Check(std::string* why) const {
-  std::string detail;
-  if (image_path.empty()) {
-    if (why) *why = "image_path is required";
-    return false;
-  }
-  if (top_k < 1) {
-    if (why) *why = "top_k must be >= 1";
-    return false;
-  }
-  if (!salad.Check(&detail)) {
-    if (why) *why = detail;
-    return false;
-  }
+  VGGT_SLAM_CHECK_OPTION(
+      !image_path.empty(), image_path, "an image folder (not empty)");
+  VGGT_SLAM_CHECK_OPTION(top_k >= 1, top_k, ">= 1");
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(salad);
   return true;
 }
 

@@ -3,25 +3,21 @@
 #include <sstream>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 #include "vggt_slam/util/timer.h"
 
 namespace vggt_slam {
 
 bool SimPredictorOptions::Check(std::string* why) const {
-  std::ostringstream problem;
-  std::string inner;
-  if (dataset_path.empty()) {
-    problem << "the simulated predictor needs a dataset folder";
-  } else if (!noise.Check(&inner)) {
-    problem << "noise: " << inner;
-  } else if (overlap_stride_px < 1) {
-    problem << "overlap_stride_px must be >= 1";
-  } else if (!(descriptor_position_scale_m > 0.0) ||
-             !(descriptor_axis_scale > 0.0)) {
-    problem << "descriptor scales must be > 0";
-  }
-  if (why != nullptr) *why = problem.str();
-  return problem.str().empty();
+  VGGT_SLAM_CHECK_OPTION(
+      !dataset_path.empty(), dataset_path, "a dataset folder (not empty)");
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(noise);
+  VGGT_SLAM_CHECK_OPTION(overlap_stride_px >= 1, overlap_stride_px, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(
+      descriptor_position_scale_m > 0.0, descriptor_position_scale_m, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      descriptor_axis_scale > 0.0, descriptor_axis_scale, "> 0");
+  return true;
 }
 
 SimSubmapPredictor::SimSubmapPredictor(const SimPredictorOptions& options)

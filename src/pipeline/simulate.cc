@@ -7,9 +7,11 @@
 #include <sstream>
 
 #include "vggt_slam/backend/reconstruction.h"
+#include "vggt_slam/eval/metrics.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
 #include "vggt_slam/util/logging.h"
+#include "vggt_slam/util/options.h"
 #include "vggt_slam/util/progress.h"
 
 namespace vggt_slam {
@@ -44,21 +46,13 @@ void ComputeAte(SimulationResult* result) {
     estimate.col(i) = result->estimate.world_from_cam[i].translation();
     groundtruth.col(i) = result->groundtruth.world_from_cam[i].translation();
   }
-  const Sim3d groundtruth_from_estimate =
-      EstimateSimilarity(estimate, groundtruth, true, "simulation ATE");
-  double sum = 0.0, square = 0.0, worst = 0.0;
-  for (size_t i = 0; i < count; ++i) {
-    const double error =
-        (groundtruth_from_estimate * Eigen::Vector3d(estimate.col(i)) -
-         groundtruth.col(i))
-            .norm();
-    sum += error;
-    square += error * error;
-    worst = std::max(worst, error);
-  }
-  result->ate_rmse_m = std::sqrt(square / count);
-  result->ate_mean_m = sum / count;
-  result->ate_max_m = worst;
+  const AbsoluteTrajectoryError ate = ComputeAbsoluteTrajectoryError(
+      estimate,
+      groundtruth,
+      EstimateSimilarity(estimate, groundtruth, true, "simulation ATE"));
+  result->ate_rmse_m = ate.stats.rmse;
+  result->ate_mean_m = ate.stats.mean;
+  result->ate_max_m = ate.stats.max;
 }
 
 json NoiseJson(const SimNoiseOptions& noise) {
@@ -262,23 +256,25 @@ SimulationResult RunSimulation(const SubmapSimulator& simulator,
 }
 
 bool SimulateOptions::Check(std::string* why) const {
-  std::ostringstream problem;
-  std::string inner;
   if (trajectory_path.empty() == dataset_path.empty()) {
-    problem << "give exactly one of --trajectory_path and --dataset_path";
-  } else if (output_path.empty()) {
-    problem << "--output_path is required";
-  } else if (!simulator.Check(&inner)) {
-    problem << inner;
-  } else if (!trajectory_path.empty() && !room.Check(&inner)) {
-    problem << "room: " << inner;
-  } else if (!backend.Check(&inner)) {
-    problem << "back end: " << inner;
-  } else if (trajectory_image_width <= 0 || trajectory_image_height <= 0) {
-    problem << "the trajectory camera needs a positive image size";
+    if (why != nullptr) {
+      *why = "give exactly one of --trajectory_path and --dataset_path (got " +
+             std::string(trajectory_path.empty() ? "neither" : "both") + ")";
+    }
+    return false;
   }
-  if (why != nullptr) *why = problem.str();
-  return problem.str().empty();
+  VGGT_SLAM_CHECK_OPTION(
+      !output_path.empty(), output_path, "an output folder (not empty)");
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(simulator);
+  if (!trajectory_path.empty()) {
+    VGGT_SLAM_CHECK_NESTED_OPTIONS(room);
+  }
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(backend);
+  VGGT_SLAM_CHECK_OPTION(
+      trajectory_image_width > 0, trajectory_image_width, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      trajectory_image_height > 0, trajectory_image_height, "> 0");
+  return true;
 }
 
 SimulationResult Simulate(const SimulateOptions& options) {

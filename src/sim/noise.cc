@@ -2,8 +2,10 @@
 
 #include <cmath>
 #include <sstream>
+#include <utility>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 #include "vggt_slam/util/string.h"
 
 namespace vggt_slam {
@@ -44,41 +46,43 @@ bool SimNoiseOptions::IsNoiseFree() const {
          depth_pixel_log_sigma == 0.0 && depth_outlier_fraction == 0.0;
 }
 
+namespace {
+
+// What every sigma-like parameter must be.
+constexpr char kSigma[] = "a finite number >= 0";
+
+}  // namespace
+
 bool SimNoiseOptions::Check(std::string* why) const {
-  std::ostringstream problem;
-  const struct {
-    const char* name;
-    double value;
-  } sigmas[] = {{"scale_log_sigma", scale_log_sigma},
-                {"focal_log_sigma", focal_log_sigma},
-                {"focal_aspect_log_sigma", focal_aspect_log_sigma},
-                {"rotation_step_sigma_deg", rotation_step_sigma_deg},
-                {"translation_step_sigma", translation_step_sigma},
-                {"focal_frame_log_sigma", focal_frame_log_sigma},
-                {"depth_frame_log_sigma", depth_frame_log_sigma},
-                {"depth_smooth_log_sigma", depth_smooth_log_sigma},
-                {"depth_pixel_log_sigma", depth_pixel_log_sigma},
-                {"depth_outlier_log_range", depth_outlier_log_range},
-                {"confidence_depth_exponent", confidence_depth_exponent}};
-  for (const auto& sigma : sigmas) {
-    if (!(sigma.value >= 0.0 && std::isfinite(sigma.value))) {
-      problem << sigma.name << " must be a finite number >= 0";
-      break;
-    }
+  const std::pair<const char*, double> sigmas[] = {
+      {"scale_log_sigma", scale_log_sigma},
+      {"focal_log_sigma", focal_log_sigma},
+      {"focal_aspect_log_sigma", focal_aspect_log_sigma},
+      {"rotation_step_sigma_deg", rotation_step_sigma_deg},
+      {"translation_step_sigma", translation_step_sigma},
+      {"focal_frame_log_sigma", focal_frame_log_sigma},
+      {"depth_frame_log_sigma", depth_frame_log_sigma},
+      {"depth_smooth_log_sigma", depth_smooth_log_sigma},
+      {"depth_pixel_log_sigma", depth_pixel_log_sigma},
+      {"depth_outlier_log_range", depth_outlier_log_range},
+      {"confidence_depth_exponent", confidence_depth_exponent}};
+  for (const auto& [name, value] : sigmas) {
+    VGGT_SLAM_CHECK_OPTION_NAMED(
+        value >= 0.0 && std::isfinite(value), name, value, kSigma);
   }
-  if (problem.str().empty()) {
-    if (!(depth_outlier_fraction >= 0.0 && depth_outlier_fraction <= 1.0)) {
-      problem << "depth_outlier_fraction must be in [0, 1]";
-    } else if (depth_field_cells_x < 1 || depth_field_cells_y < 1) {
-      problem << "depth_field_cells_x and _y must be >= 1";
-    } else if (!(confidence_peak > 0.0 && std::isfinite(confidence_peak))) {
-      problem << "confidence_peak must be > 0";
-    } else if (!(confidence_error_log_scale > 0.0)) {
-      problem << "confidence_error_log_scale must be > 0";
-    }
-  }
-  if (why != nullptr) *why = problem.str();
-  return problem.str().empty();
+  VGGT_SLAM_CHECK_OPTION(
+      depth_outlier_fraction >= 0.0 && depth_outlier_fraction <= 1.0,
+      depth_outlier_fraction,
+      "in [0, 1]");
+  VGGT_SLAM_CHECK_OPTION(depth_field_cells_x >= 1, depth_field_cells_x, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(depth_field_cells_y >= 1, depth_field_cells_y, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(
+      confidence_peak > 0.0 && std::isfinite(confidence_peak),
+      confidence_peak,
+      "a finite number > 0");
+  VGGT_SLAM_CHECK_OPTION(
+      confidence_error_log_scale > 0.0, confidence_error_log_scale, "> 0");
+  return true;
 }
 
 }  // namespace vggt_slam

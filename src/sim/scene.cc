@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 namespace {
@@ -164,21 +165,19 @@ ImageF SyntheticScene::RenderDepth(const Rigid3d& world_from_cam,
 }
 
 bool RoomOptions::Check(std::string* why) const {
-  std::ostringstream problem;
-  if (!(margin_m > 0.0)) {
-    problem << "margin_m must be > 0";
-  } else if (num_interior_boxes < 0 || panels_per_wall < 0) {
-    problem << "box counts must be >= 0";
-  } else if (!(interior_box_min_m > 0.0 &&
-               interior_box_max_m >= interior_box_min_m)) {
-    problem << "need 0 < interior_box_min_m <= interior_box_max_m";
-  } else if (!(panel_max_depth_m > 0.0 && panel_max_depth_m < margin_m)) {
-    problem << "panel_max_depth_m must be in (0, margin_m)";
-  } else if (!(camera_clearance_m >= 0.0)) {
-    problem << "camera_clearance_m must be >= 0";
-  }
-  if (why != nullptr) *why = problem.str();
-  return problem.str().empty();
+  VGGT_SLAM_CHECK_OPTION(margin_m > 0.0, margin_m, "> 0");
+  VGGT_SLAM_CHECK_OPTION(num_interior_boxes >= 0, num_interior_boxes, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(panels_per_wall >= 0, panels_per_wall, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(interior_box_min_m > 0.0, interior_box_min_m, "> 0");
+  VGGT_SLAM_CHECK_OPTION(interior_box_max_m >= interior_box_min_m,
+                         interior_box_max_m,
+                         ">= interior_box_min_m");
+  VGGT_SLAM_CHECK_OPTION(
+      panel_max_depth_m > 0.0 && panel_max_depth_m < margin_m,
+      panel_max_depth_m,
+      "in (0, margin_m)");
+  VGGT_SLAM_CHECK_OPTION(camera_clearance_m >= 0.0, camera_clearance_m, ">= 0");
+  return true;
 }
 
 SyntheticScene MakeRoomAroundTrajectory(

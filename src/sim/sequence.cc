@@ -9,6 +9,7 @@
 
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
+#include "vggt_slam/util/image.h"
 #include "vggt_slam/util/string.h"
 
 namespace vggt_slam {
@@ -136,12 +137,8 @@ NetworkGrid NetworkGrid::ForImage(int image_width, int image_height) {
   }
   NetworkGrid grid;
   grid.width = kGridWidth;
-  // Python's round() (half to even), as VGGT's loader computes it.
-  const double resized_height =
-      std::nearbyint(image_height *
-                     (static_cast<double>(kGridWidth) / image_width) /
-                     kPatchSize) *
-      kPatchSize;
+  const double resized_height = ResizedSideRoundedToMultiple(
+      image_height, image_width, kGridWidth, kPatchSize);
   grid.scale_x = static_cast<double>(kGridWidth) / image_width;
   grid.scale_y = resized_height / image_height;
   grid.height = std::min(static_cast<int>(resized_height), kGridWidth);

@@ -1,7 +1,6 @@
 #include "vggt_slam/sim/simulator.h"
 
 #include <Eigen/Geometry>
-#include <Eigen/QR>
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -9,7 +8,10 @@
 #include <random>
 #include <sstream>
 
+#include "vggt_slam/geometry/projective.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
+#include "vggt_slam/util/statistics.h"
 
 namespace vggt_slam {
 namespace {
@@ -34,13 +36,6 @@ std::mt19937_64 MakeStream(uint64_t seed,
   return std::mt19937_64(sequence);
 }
 
-double Median(std::vector<double> values) {
-  VGGT_SLAM_CHECK(!values.empty(), "median of nothing");
-  const size_t middle = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + middle, values.end());
-  return values[middle];
-}
-
 double MedianValidDepth(const ImageF& depth) {
   std::vector<double> valid;
   valid.reserve(depth.size());
@@ -48,26 +43,6 @@ double MedianValidDepth(const ImageF& depth) {
     if (depth.data()[i] > 0.0f) valid.push_back(depth.data()[i]);
   }
   return valid.empty() ? 0.0 : Median(std::move(valid));
-}
-
-// M = upper * rotation with `upper` upper-triangular with a positive
-// diagonal (M must have a positive determinant, so `rotation` is proper).
-void RqDecompose(const Eigen::Matrix3d& matrix,
-                 Eigen::Matrix3d* upper,
-                 Eigen::Matrix3d* rotation) {
-  // QR of the row-reversed transpose gives RQ of the original.
-  Eigen::Matrix3d flip = Eigen::Matrix3d::Zero();
-  flip(0, 2) = flip(1, 1) = flip(2, 0) = 1.0;
-  const Eigen::HouseholderQR<Eigen::Matrix3d> qr((flip * matrix).transpose());
-  const Eigen::Matrix3d q = qr.householderQ();
-  const Eigen::Matrix3d r = qr.matrixQR().triangularView<Eigen::Upper>();
-  Eigen::Matrix3d k = flip * r.transpose() * flip;
-  Eigen::Matrix3d rot = flip * q.transpose();
-  const Eigen::Vector3d signs = k.diagonal().cwiseSign();
-  k = k * signs.asDiagonal();
-  rot = signs.asDiagonal() * rot;
-  *upper = k;
-  *rotation = rot;
 }
 
 Rigid3d RandomStep(std::mt19937_64& rng,
@@ -130,52 +105,32 @@ const char* KeyframeRuleName(KeyframeRule rule) {
 }
 
 bool MotionKeyframeOptions::Check(std::string* why) const {
-  const bool ok = min_translation_m > 0.0 && min_rotation_deg > 0.0;
-  if (why != nullptr) {
-    *why = ok ? "" : "min_translation_m and min_rotation_deg must be > 0";
-  }
-  return ok;
+  VGGT_SLAM_CHECK_OPTION(min_translation_m > 0.0, min_translation_m, "> 0");
+  VGGT_SLAM_CHECK_OPTION(min_rotation_deg > 0.0, min_rotation_deg, "> 0");
+  return true;
 }
 
 bool LoopSearchOptions::Check(std::string* why) const {
-  std::ostringstream problem;
-  if (max_loops_per_submap < 0) {
-    problem << "max_loops_per_submap must be >= 0";
-  } else if (!(max_distance_m > 0.0)) {
-    problem << "max_distance_m must be > 0";
-  } else if (!(max_angle_deg > 0.0 && max_angle_deg <= 180.0)) {
-    problem << "max_angle_deg must be in (0, 180]";
-  } else if (!(min_view_overlap > 0.0 && min_view_overlap <= 1.0)) {
-    problem << "min_view_overlap must be in (0, 1]";
-  } else if (overlap_stride_px < 1) {
-    problem << "overlap_stride_px must be >= 1";
-  }
-  if (why != nullptr) *why = problem.str();
-  return problem.str().empty();
+  VGGT_SLAM_CHECK_OPTION(
+      max_loops_per_submap >= 0, max_loops_per_submap, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(max_distance_m > 0.0, max_distance_m, "> 0");
+  VGGT_SLAM_CHECK_OPTION(max_angle_deg > 0.0 && max_angle_deg <= 180.0,
+                         max_angle_deg,
+                         "in (0, 180]");
+  VGGT_SLAM_CHECK_OPTION(min_view_overlap > 0.0 && min_view_overlap <= 1.0,
+                         min_view_overlap,
+                         "in (0, 1]");
+  VGGT_SLAM_CHECK_OPTION(overlap_stride_px >= 1, overlap_stride_px, ">= 1");
+  return true;
 }
 
 bool SubmapSimulatorOptions::Check(std::string* why) const {
-  std::string inner;
-  bool ok = true;
-  std::ostringstream problem;
-  if (submap_size < 1) {
-    problem << "submap_size must be >= 1";
-    ok = false;
-  } else if (!motion.Check(&inner)) {
-    problem << "motion keyframes: " << inner;
-    ok = false;
-  } else if (!disparity.Check(&inner)) {
-    problem << "disparity keyframes: " << inner;
-    ok = false;
-  } else if (!loops.Check(&inner)) {
-    problem << "loops: " << inner;
-    ok = false;
-  } else if (!noise.Check(&inner)) {
-    problem << "noise: " << inner;
-    ok = false;
-  }
-  if (why != nullptr) *why = problem.str();
-  return ok;
+  VGGT_SLAM_CHECK_OPTION(submap_size >= 1, submap_size, ">= 1");
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(motion);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(disparity);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(loops);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(noise);
+  return true;
 }
 
 SubmapSimulator::SubmapSimulator(const SimSequence& sequence,
@@ -400,9 +355,11 @@ FramePrediction SubmapSimulator::BuildFrame(uint64_t stream,
   Eigen::Matrix3d upper = true_k * g_inverse;
   Eigen::Matrix3d distorted_rotation = cam_from_first.linear();
   if (frame > 0 && g_diag != Eigen::Vector3d::Ones()) {
-    RqDecompose(true_k * cam_from_first.linear() * g_inverse,
-                &upper,
-                &distorted_rotation);
+    RqDecomposition(
+        true_k * cam_from_first.linear() * g_inverse,
+        &upper,
+        &distorted_rotation,
+        "simulated camera of sequence frame " + std::to_string(frames[frame]));
   }
   // Without distortion (and for frame 0) this is exact: K'' = K G^-1, R' = R.
   const double lambda = upper(2, 2);

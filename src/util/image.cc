@@ -1,6 +1,7 @@
 #include "vggt_slam/util/image.h"
 
 #include <algorithm>
+#include <cfenv>
 #include <cmath>
 
 #include "vggt_slam/util/error.h"
@@ -229,6 +230,25 @@ ImageU8 ToRgbOnWhite(const ImageU8& image) {
 
 ImageU8 ToRgbDroppingAlpha(const ImageU8& image) {
   return ToRgb(image, /*composite_on_white=*/false);
+}
+
+int ResizedSideRoundedToMultiple(int side,
+                                 int other,
+                                 int target_other,
+                                 int multiple) {
+  VGGT_SLAM_CHECK(side > 0 && other > 0 && target_other > 0 && multiple > 0,
+                  "sizes must be positive: side " << side << ", other " << other
+                                                  << ", target " << target_other
+                                                  << ", multiple " << multiple);
+  // nearbyint honours the current rounding mode, which is Python's
+  // round-half-to-even unless someone changed it.
+  VGGT_SLAM_CHECK(std::fegetround() == FE_TONEAREST,
+                  "the floating-point rounding mode was changed");
+  const double ratio =
+      static_cast<double>(target_other) / static_cast<double>(other);
+  const double in_multiples =
+      static_cast<double>(side) * ratio / static_cast<double>(multiple);
+  return static_cast<int>(std::nearbyint(in_multiples)) * multiple;
 }
 
 }  // namespace vggt_slam

@@ -10,30 +10,10 @@
 
 #include "vggt_slam/backend/submap_graph.h"
 #include "vggt_slam/frontend/submap.h"
+#include "vggt_slam/geometry/projective.h"
 #include "vggt_slam/geometry/rigid.h"
 
 namespace vggt_slam {
-
-using Matrix34d = Eigen::Matrix<double, 3, 4>;
-
-// M = upper * rotation with `upper` upper-triangular with a positive diagonal
-// and `rotation` orthogonal (det = sign of det M). Throws InputError naming
-// `context` when M is singular or not finite.
-void RqDecomposition(const Eigen::Matrix3d& matrix,
-                     Eigen::Matrix3d* upper,
-                     Eigen::Matrix3d* rotation,
-                     const std::string& context);
-
-// A pinhole camera recovered from a projection matrix.
-struct ProjectiveCamera {
-  Eigen::Matrix3d intrinsics = Eigen::Matrix3d::Identity();  // K', K'33 = 1
-  Rigid3d cam_from_world = Rigid3d::Identity();              // det R = +1
-};
-// P ~ K' [R | t] with K' upper-triangular, positive diagonal, K'33 = 1 and
-// det R = +1 (P's sign is chosen accordingly). Throws InputError naming
-// `context` when the left 3x3 block is singular or P is not finite.
-ProjectiveCamera DecomposeProjection(const Matrix34d& projection,
-                                     const std::string& context);
 
 // P = [K | 0] H^-1: maps homogeneous world points to the node's image.
 Matrix34d NodeProjection(const Eigen::Matrix3d& intrinsics,

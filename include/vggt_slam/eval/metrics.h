@@ -25,6 +25,21 @@ struct ErrorStatistics {
 // Throws InternalError when `errors` is empty.
 ErrorStatistics ComputeErrorStatistics(const std::vector<double>& errors);
 
+// Absolute trajectory error (evo's APE on the translation part) of positions
+// associated pair by pair (column k of both is the same instant), after
+// mapping the estimate by `groundtruth_from_estimate`: the one ATE of the
+// project (`vggt-slam evaluate` and `vggt-slam simulate` both use it).
+struct AbsoluteTrajectoryError {
+  Eigen::Matrix3Xd aligned_estimate_positions;  // 3 x N, ground-truth frame
+  std::vector<double> errors_m;                 // per pair, metres
+  ErrorStatistics stats;                        // of errors_m
+};
+// Throws InternalError when the two sets differ in size or are empty.
+AbsoluteTrajectoryError ComputeAbsoluteTrajectoryError(
+    const Eigen::Matrix3Xd& estimate_positions,
+    const Eigen::Matrix3Xd& groundtruth_positions,
+    const Sim3d& groundtruth_from_estimate);
+
 using IndexPairs = std::vector<std::pair<size_t, size_t>>;
 
 // evo's consecutive pairs for a frame delta: indices 0, delta, 2 delta, ...

@@ -54,4 +54,11 @@ NetworkGridMapping ComputeNetworkGridMapping(int original_width,
 std::array<double, 4> PinholeAtOriginalResolution(
     const NetworkGridMapping& mapping, const Eigen::Matrix3d& intrinsics_grid);
 
+// The inverse: grid intrinsics (VGGT convention, no skew) of a camera with
+// COLMAP PINHOLE parameters `pinhole` (fx, fy, cx, cy) at the original
+// resolution, u = x s_x - 1/2, v = y s_y - 1/2 - crop_top_px. The one home of
+// the original -> grid intrinsics conversion (e.g. for known intrinsics).
+Eigen::Matrix3d IntrinsicsOnGrid(const NetworkGridMapping& mapping,
+                                 const std::array<double, 4>& pinhole);
+
 }  // namespace vggt_slam

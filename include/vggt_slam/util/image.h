@@ -34,6 +34,20 @@ struct ImageU8 {
   }
 };
 
+// The length of side `side` of an image resized so that its other side
+// (`other` pixels) becomes `target_other`, rounded to a multiple of
+// `multiple` as VGGT's Python loader computes it: round(side * (target_other /
+// other) / multiple) * multiple in float64, in that operation order, with
+// Python's round (half to even), so that exact halves round the same way.
+// E.g. 480 for a 640 x 480 image resized to width 518, multiple 14: 392.
+// The one home of this rounding (nn preprocessing, io's grid mapping, the
+// simulator's grid). Throws InternalError for non-positive arguments or a
+// changed floating-point rounding mode.
+int ResizedSideRoundedToMultiple(int side,
+                                 int other,
+                                 int target_other,
+                                 int multiple);
+
 // Pillow's resampling filters: BILINEAR is the triangle (support 1), BICUBIC
 // cubic convolution with a = -0.5 (support 2).
 enum class PillowFilter { kBilinear, kBicubic };
