@@ -52,3 +52,20 @@ add_subdirectory(tools)
 if(VGGT_SLAM_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
+
+# `cmake --install`: the executables (tools/), the public headers, the static
+# libraries and a CMake package, so that find_package(vggt_slam) gives
+# vggt_slam::<module> (tests/install_consumer_test.cc builds against it).
+install(DIRECTORY include/vggt_slam DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+        PATTERN testing EXCLUDE)
+include(CMakePackageConfigHelpers)
+set(VGGT_SLAM_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/vggt_slam)
+install(EXPORT vggt_slamTargets NAMESPACE vggt_slam:: DESTINATION ${VGGT_SLAM_CMAKE_DIR})
+configure_package_config_file(cmake/vggt_slamConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/vggt_slamConfig.cmake
+  INSTALL_DESTINATION ${VGGT_SLAM_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/vggt_slamConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/vggt_slamConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/vggt_slamConfigVersion.cmake
+        DESTINATION ${VGGT_SLAM_CMAKE_DIR})

@@ -3,16 +3,23 @@
 set(VGGT_SLAM_WARNINGS -Wall -Wextra -Werror)
 
 # vggt_slam_add_library(<module> SOURCES ... [PUBLIC_DEPS ...] [PRIVATE_DEPS ...])
-# Creates target vggt_slam_<module> and alias vggt_slam::<module>.
+# Creates target vggt_slam_<module> and alias vggt_slam::<module>, and installs
+# it into the export set vggt_slamTargets (see the top-level CMakeLists.txt).
 function(vggt_slam_add_library module)
   cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_DEPS;PRIVATE_DEPS" ${ARGN})
   set(target vggt_slam_${module})
   add_library(${target} STATIC ${ARG_SOURCES})
   add_library(vggt_slam::${module} ALIAS ${target})
-  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR}/include)
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_options(${target} PRIVATE ${VGGT_SLAM_WARNINGS})
   target_link_libraries(${target} PUBLIC ${ARG_PUBLIC_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
-  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+  # Installed as vggt_slam::<module> (cmake/vggt_slamConfig.cmake.in).
+  set_target_properties(${target} PROPERTIES POSITION_INDEPENDENT_CODE ON
+                                             EXPORT_NAME ${module})
+  install(TARGETS ${target} EXPORT vggt_slamTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endfunction()
 
 # vggt_slam_add_test(<name> SOURCES ... DEPS ... LABELS ...)

@@ -35,3 +35,10 @@ vggt_slam_add_test(layering_test SOURCES layering_test.cc LABELS unit)
 target_compile_definitions(layering_test PRIVATE
   VGGT_SLAM_TORCH_FREE_BINARIES="${CMAKE_CURRENT_BINARY_DIR}/torch_free_binaries.txt")
 add_dependencies(layering_test ${VGGT_SLAM_TORCH_FREE_TARGETS})
+
+# The installed package works for a program outside the project (issue 15).
+# It installs the whole build, so it needs every installed target built.
+vggt_slam_add_test(install_consumer_test SOURCES install_consumer_test.cc
+  DEPS GTest::gmock LABELS interop TIMEOUT 900)
+target_compile_definitions(install_consumer_test PRIVATE
+  VGGT_SLAM_CMAKE_COMMAND="${CMAKE_COMMAND}")
