@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/statistics.h"
 
 namespace vggt_slam {
 
@@ -34,20 +36,7 @@ float ConfidenceThreshold(const SubmapPrediction& submap, double percent) {
                                     << ": no confidence values (no frames or "
                                        "empty confidence maps)");
   }
-  // numpy.percentile's default ("linear"): interpolate between the two order
-  // statistics around position percent/100 * (n - 1).
-  const double position =
-      percent / 100.0 * static_cast<double>(values.size() - 1);
-  const size_t lower = static_cast<size_t>(std::floor(position));
-  const double fraction = position - static_cast<double>(lower);
-  std::nth_element(values.begin(), values.begin() + lower, values.end());
-  const double lower_value = values[lower];
-  double value = lower_value;
-  if (lower + 1 < values.size() && fraction > 0.0) {
-    const double upper_value =
-        *std::min_element(values.begin() + lower + 1, values.end());
-    value = lower_value + fraction * (upper_value - lower_value);
-  }
+  const double value = NumpyPercentile(std::move(values), percent);
   return static_cast<float>(value + 1e-6);
 }
 

@@ -30,7 +30,8 @@ endif()
 vggt_slam_add_test(nn_vggt_config_test SOURCES vggt_config_test.cc
   DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS unit)
 vggt_slam_add_test(nn_precision_test SOURCES precision_test.cc DEPS vggt_slam::nn LABELS unit)
-vggt_slam_add_test(nn_match_score_test SOURCES match_score_test.cc DEPS vggt_slam::nn LABELS unit)
+vggt_slam_add_test(nn_match_score_test SOURCES match_score_test.cc
+  DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS unit parity)
 vggt_slam_add_test(nn_vggt_files_test SOURCES vggt_files_test.cc DEPS vggt_slam::nn LABELS unit)
 # The preprocessing parity test decodes the fixture PNGs with io.
 vggt_slam_add_test(nn_preprocess_test SOURCES preprocess_test.cc

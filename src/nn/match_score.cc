@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/statistics.h"
 
 namespace vggt_slam {
 namespace {
@@ -61,11 +62,112 @@ std::vector<double> MaxAttentionPerKey(const std::vector<double>& queries,
   return best;
 }
 
+// The authors' get_similarity (fixtures/vggt/README.md §2g): softmax over
+// all queries of both frames for each image-1 patch key, mean over heads,
+// then per image-2 query the largest ratio to the key's best image-1 query.
+MatchScore ReleasedScore(const AttentionQk& qk, double percentile) {
+  const int tokens = qk.tokens_per_frame;
+  const int num_keys = tokens - qk.patch_start;
+  const size_t num_queries = 2 * static_cast<size_t>(tokens);
+  const int dim = qk.head_dim;
+  // P[t, j], head-averaged probabilities: (num_keys, num_queries).
+  std::vector<double> probability(num_keys * num_queries, 0.0);
+  std::vector<double> logits(num_queries);
+  for (int h = 0; h < qk.num_heads; ++h) {
+    const float* q = qk.q.data() + h * num_queries * dim;
+    const float* k = qk.k.data() + h * num_queries * dim;
+    for (int t = 0; t < num_keys; ++t) {
+      const float* key = k + static_cast<size_t>(qk.patch_start + t) * dim;
+      double logit_max = -INFINITY;
+      for (size_t j = 0; j < num_queries; ++j) {
+        double dot = 0.0;
+        for (int d = 0; d < dim; ++d) {
+          dot += static_cast<double>(q[j * dim + d]) * key[d];
+        }
+        logits[j] = dot;
+        logit_max = std::max(logit_max, dot);
+      }
+      double sum = 0.0;
+      for (double& v : logits) {
+        v = std::exp(v - logit_max);
+        sum += v;
+      }
+      double* row = probability.data() + t * num_queries;
+      for (size_t j = 0; j < num_queries; ++j) row[j] += logits[j] / sum;
+    }
+  }
+  for (double& v : probability) v /= qk.num_heads;
+  std::vector<double> self_max(num_keys, 0.0);
+  for (int t = 0; t < num_keys; ++t) {
+    const double* row = probability.data() + t * num_queries;
+    self_max[t] = *std::max_element(row, row + tokens);
+  }
+  MatchScore score;
+  score.ratio.assign(tokens, 0.0);
+  for (int j = 0; j < tokens; ++j) {
+    double best = -INFINITY;
+    for (int t = 0; t < num_keys; ++t) {
+      const double p = probability[t * num_queries + tokens + j];
+      best = std::max(best, p / (self_max[t] + 1e-8));
+    }
+    score.ratio[j] = best;
+  }
+  score.alpha = MeanAtOrAbovePercentile(score.ratio, percentile);
+  return score;
+}
+
+// The paper's equation read literally (fixtures/vggt/README.md §2f).
+MatchScore PaperScore(const AttentionQk& qk, double top_fraction) {
+  const std::vector<double> q1 = HeadMeanPatches(qk, qk.q, 0);
+  const std::vector<double> k1 = HeadMeanPatches(qk, qk.k, 0);
+  const std::vector<double> q2 = HeadMeanPatches(qk, qk.q, 1);
+  const double scale = 1.0 / std::sqrt(static_cast<double>(qk.head_dim));
+  const std::vector<double> cross =
+      MaxAttentionPerKey(q2, k1, qk.head_dim, scale);
+  const std::vector<double> self =
+      MaxAttentionPerKey(q1, k1, qk.head_dim, scale);
+  MatchScore score;
+  score.gamma.resize(cross.size());
+  for (size_t t = 0; t < cross.size(); ++t) {
+    score.gamma[t] = cross[t] / self[t];
+  }
+  std::vector<double> sorted = score.gamma;
+  const size_t count = static_cast<size_t>(
+      std::ceil(top_fraction * static_cast<double>(sorted.size())));
+  std::partial_sort(sorted.begin(),
+                    sorted.begin() + count,
+                    sorted.end(),
+                    std::greater<double>());
+  double sum = 0.0;
+  for (size_t i = 0; i < count; ++i) sum += sorted[i];
+  score.alpha = sum / static_cast<double>(count);
+  return score;
+}
+
 }  // namespace
+
+MatchFormula ParseMatchFormula(const std::string& name) {
+  if (name == "released") return MatchFormula::kReleased;
+  if (name == "paper") return MatchFormula::kPaper;
+  VGGT_SLAM_THROW_INPUT("--match_formula: unknown value '"
+                        << name << "'; valid: released, paper");
+}
+
+const char* MatchFormulaName(MatchFormula formula) {
+  return formula == MatchFormula::kReleased ? "released" : "paper";
+}
 
 bool MatchScoreOptions::Check(std::string* why) const {
   if (!(top_fraction > 0.0 && top_fraction <= 1.0)) {
-    if (why) *why = "top_fraction must be in (0, 1]";
+    if (why)
+      *why =
+          "top_fraction must be in (0, 1], got " + std::to_string(top_fraction);
+    return false;
+  }
+  if (!(percentile >= 0.0 && percentile <= 100.0)) {
+    if (why)
+      *why =
+          "percentile must be in [0, 100], got " + std::to_string(percentile);
     return false;
   }
   return true;
@@ -86,30 +188,9 @@ MatchScore ComputeMatchScore(const AttentionQk& qk,
                           << " heads x 2 frames x " << qk.tokens_per_frame
                           << " tokens x " << qk.head_dim << " dims");
   }
-  const std::vector<double> q1 = HeadMeanPatches(qk, qk.q, 0);
-  const std::vector<double> k1 = HeadMeanPatches(qk, qk.k, 0);
-  const std::vector<double> q2 = HeadMeanPatches(qk, qk.q, 1);
-  const double scale = 1.0 / std::sqrt(static_cast<double>(qk.head_dim));
-  const std::vector<double> cross =
-      MaxAttentionPerKey(q2, k1, qk.head_dim, scale);
-  const std::vector<double> self =
-      MaxAttentionPerKey(q1, k1, qk.head_dim, scale);
-  MatchScore score;
-  score.gamma.resize(cross.size());
-  for (size_t t = 0; t < cross.size(); ++t) {
-    score.gamma[t] = cross[t] / self[t];
-  }
-  std::vector<double> sorted = score.gamma;
-  const size_t count = static_cast<size_t>(
-      std::ceil(options.top_fraction * static_cast<double>(sorted.size())));
-  std::partial_sort(sorted.begin(),
-                    sorted.begin() + count,
-                    sorted.end(),
-                    std::greater<double>());
-  double sum = 0.0;
-  for (size_t i = 0; i < count; ++i) sum += sorted[i];
-  score.alpha = sum / static_cast<double>(count);
-  return score;
+  return options.formula == MatchFormula::kReleased
+             ? ReleasedScore(qk, options.percentile)
+             : PaperScore(qk, options.top_fraction);
 }
 
 }  // namespace vggt_slam

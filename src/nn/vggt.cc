@@ -59,6 +59,76 @@ struct VggtPredictor::Impl {
   Precision precision = Precision::kFp32;
   at::Device torch_device = at::kCPU;
   std::unique_ptr<nn::VggtModel> model;
+  mutable std::atomic<int64_t> num_forward_passes{0};
+
+  void CheckPair(const ImageBatch& pair, int layer) const {
+    const int depth = config.aggregator.depth;
+    if (pair.num_images != 2) {
+      VGGT_SLAM_THROW_INPUT("the match score needs exactly 2 frames, got "
+                            << pair.num_images);
+    }
+    if (layer < 0 || layer >= depth) {
+      VGGT_SLAM_THROW_INPUT("--layer " << layer << " is not a global block of "
+                                       << config.name << " (0.." << depth - 1
+                                       << ")");
+    }
+  }
+
+  // The full network; with capture_layer >= 0 also that global block's q/k.
+  VggtPrediction Run(const ImageBatch& frames,
+                     int capture_layer,
+                     nn::AggregatorOutput* aggregator) const {
+    const at::Tensor images = ToDevice(frames);
+    nn::VggtRun run;
+    run.camera = config.camera_head.enabled;
+    run.depth = options.depth_head;
+    run.points = options.point_head;
+    run.frames_per_chunk = options.dpt_frames_per_chunk;
+    if (capture_layer >= 0) run.capture_global_blocks = {capture_layer};
+    ++num_forward_passes;
+    nn::VggtPredictions out = model->Forward(images, run);
+    if (aggregator != nullptr) {
+      aggregator->patch_start_index = out.aggregator.patch_start_index;
+      aggregator->global_captures = std::move(out.aggregator.global_captures);
+    }
+    out.aggregator = {};  // free the tokens before the copies below
+    VggtPrediction prediction;
+    prediction.num_frames = frames.num_images;
+    prediction.height = frames.height;
+    prediction.width = frames.width;
+    if (out.pose_enc.defined()) {
+      const auto [extrinsic, intrinsic] = nn::PoseEncodingToExtrinsicIntrinsic(
+          out.pose_enc, frames.height, frames.width);
+      prediction.pose_enc = ToVector(out.pose_enc);
+      prediction.extrinsic = ToVector(extrinsic);
+      prediction.intrinsic = ToVector(intrinsic);
+    }
+    if (out.depth.defined()) {
+      prediction.depth = ToVector(out.depth);
+      prediction.depth_conf = ToVector(out.depth_conf);
+    }
+    if (out.world_points.defined()) {
+      prediction.world_points = ToVector(out.world_points);
+      prediction.world_points_conf = ToVector(out.world_points_conf);
+    }
+    return prediction;
+  }
+
+  static MatchResult Score(const nn::AggregatorOutput& out,
+                           int layer,
+                           const MatchScoreOptions& options) {
+    const nn::AttentionCapture& capture = out.global_captures.at(layer);
+    MatchResult result;
+    AttentionQk& qk = result.qk;
+    qk.num_heads = static_cast<int>(capture.q.size(1));
+    qk.tokens_per_frame = static_cast<int>(capture.q.size(2) / 2);
+    qk.patch_start = out.patch_start_index;
+    qk.head_dim = static_cast<int>(capture.q.size(3));
+    qk.q = ToVector(capture.q);
+    qk.k = ToVector(capture.k);
+    result.score = ComputeMatchScore(qk, options);
+    return result;
+  }
 
   at::Tensor ToDevice(const ImageBatch& frames) const {
     const int patch = config.patch_embed.patch_size;
@@ -146,67 +216,37 @@ const std::filesystem::path& VggtPredictor::weights_path() const {
 
 VggtPrediction VggtPredictor::Predict(const ImageBatch& frames) const {
   c10::InferenceMode guard;
-  const Impl& impl = *impl_;
-  const at::Tensor images = impl.ToDevice(frames);
-  nn::VggtRun run;
-  run.camera = impl.config.camera_head.enabled;
-  run.depth = impl.options.depth_head;
-  run.points = impl.options.point_head;
-  run.frames_per_chunk = impl.options.dpt_frames_per_chunk;
-  nn::VggtPredictions out = impl.model->Forward(images, run);
-  out.aggregator = {};  // free the tokens before the copies below
-  VggtPrediction prediction;
-  prediction.num_frames = frames.num_images;
-  prediction.height = frames.height;
-  prediction.width = frames.width;
-  if (out.pose_enc.defined()) {
-    const auto [extrinsic, intrinsic] = nn::PoseEncodingToExtrinsicIntrinsic(
-        out.pose_enc, frames.height, frames.width);
-    prediction.pose_enc = ToVector(out.pose_enc);
-    prediction.extrinsic = ToVector(extrinsic);
-    prediction.intrinsic = ToVector(intrinsic);
-  }
-  if (out.depth.defined()) {
-    prediction.depth = ToVector(out.depth);
-    prediction.depth_conf = ToVector(out.depth_conf);
-  }
-  if (out.world_points.defined()) {
-    prediction.world_points = ToVector(out.world_points);
-    prediction.world_points_conf = ToVector(out.world_points_conf);
-  }
-  return prediction;
+  return impl_->Run(frames, -1, nullptr);
 }
 
 VggtPredictor::MatchResult VggtPredictor::Match(
     const ImageBatch& pair, int layer, const MatchScoreOptions& options) const {
   const Impl& impl = *impl_;
-  const int depth = impl.config.aggregator.depth;
-  if (pair.num_images != 2) {
-    VGGT_SLAM_THROW_INPUT("the match score needs exactly 2 frames, got "
-                          << pair.num_images);
-  }
-  if (layer < 0 || layer >= depth) {
-    VGGT_SLAM_THROW_INPUT("--layer " << layer << " is not a global block of "
-                                     << impl.config.name << " (0.." << depth - 1
-                                     << ")");
-  }
+  impl.CheckPair(pair, layer);
   c10::InferenceMode guard;
   nn::AggregatorRun run;
   run.capture_global_blocks = {layer};
   run.stop_after_block = layer;
+  ++impl.num_forward_passes;
   const nn::AggregatorOutput out =
       impl.model->aggregator().Forward(impl.ToDevice(pair), run);
-  const nn::AttentionCapture& capture = out.global_captures.at(layer);
-  MatchResult result;
-  AttentionQk& qk = result.qk;
-  qk.num_heads = static_cast<int>(capture.q.size(1));
-  qk.tokens_per_frame = static_cast<int>(capture.q.size(2) / 2);
-  qk.patch_start = out.patch_start_index;
-  qk.head_dim = static_cast<int>(capture.q.size(3));
-  qk.q = ToVector(capture.q);
-  qk.k = ToVector(capture.k);
-  result.score = ComputeMatchScore(qk, options);
+  return Impl::Score(out, layer, options);
+}
+
+VggtPredictor::PairResult VggtPredictor::PredictPair(
+    const ImageBatch& pair, int layer, const MatchScoreOptions& options) const {
+  const Impl& impl = *impl_;
+  impl.CheckPair(pair, layer);
+  c10::InferenceMode guard;
+  nn::AggregatorOutput captured;
+  PairResult result;
+  result.prediction = impl.Run(pair, layer, &captured);
+  result.match = Impl::Score(captured, layer, options);
   return result;
+}
+
+int64_t VggtPredictor::num_forward_passes() const {
+  return impl_->num_forward_passes.load();
 }
 
 CheckpointSummary InspectVggtCheckpoint(const VggtConfig& config,

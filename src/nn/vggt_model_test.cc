@@ -259,7 +259,9 @@ TEST_P(AttentionParityTest, GlobalQkAndMatchScoreOfEveryBlock) {
     const at::Tensor q = capture.q.contiguous(), k = capture.k.contiguous();
     qk.q.assign(q.data_ptr<float>(), q.data_ptr<float>() + q.numel());
     qk.k.assign(k.data_ptr<float>(), k.data_ptr<float>() + k.numel());
-    const MatchScore score = ComputeMatchScore(qk);
+    MatchScoreOptions paper;
+    paper.formula = MatchFormula::kPaper;  // the formula of attn_tiny.json
+    const MatchScore score = ComputeMatchScore(qk, paper);
     const at::Tensor gamma = at::from_blob(
         const_cast<double*>(score.gamma.data()), {28}, at::kDouble);
     const double gamma_error =

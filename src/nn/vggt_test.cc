@@ -85,24 +85,92 @@ TEST(VggtPredictorTest, DepthOnlyRunSkipsThePointHead) {
   EXPECT_LT(MaxAbsDiff(p.depth, Floats(*io, "depth")), 2e-4);
 }
 
-TEST(VggtPredictorTest, MatchScoreOfBothFixturePairs) {
+nlohmann::json Json(const std::string& name) {
+  std::ifstream file(Fixture(name));
+  return nlohmann::json::parse(file);
+}
+
+// The released formula (README §2g) from the q/k our network captures, for
+// every global block, and the default layer's 33 ratios.
+TEST(VggtPredictorTest, ReleasedMatchScoreOfBothFixturePairs) {
   const VggtPredictor predictor(TinyOptions());
   const auto io = SafetensorsFile::Open(Fixture("attn_tiny.io.safetensors"));
-  std::ifstream json_file(Fixture("attn_tiny.json"));
-  const nlohmann::json json = nlohmann::json::parse(json_file);
+  const nlohmann::json json = Json("attn_tiny.upstream.json");
   for (const std::string pair : {"identical", "unrelated"}) {
-    for (int layer : {22, 23}) {
+    const ImageBatch frames = Frames(*io, pair + ".images");
+    for (int layer = 0; layer < 24; ++layer) {
+      const VggtPredictor::MatchResult result = predictor.Match(frames, layer);
+      // README's 1e-5 is for alpha ~ 1. Our q/k differ from the stored ones
+      // by up to 1e-4 and the logits are not scaled by 1/sqrt(d), so the
+      // error grows with alpha (unrelated block 14, alpha 3.83: 1.1e-5);
+      // match_score_test holds the formula itself to 1e-5 on the stored q/k.
+      const double expected =
+          json["alpha_per_block"][pair][layer].get<double>();
+      EXPECT_NEAR(result.score.alpha, expected, 1e-5 * std::max(1.0, expected))
+          << pair << " " << layer;
+    }
+    const VggtPredictor::MatchResult result =
+        predictor.Match(frames, kDefaultMatchLayer);
+    EXPECT_EQ(result.qk.num_heads, 4);
+    EXPECT_EQ(result.qk.tokens_per_frame, 33);
+    EXPECT_EQ(result.qk.patch_start, 5);
+    const nlohmann::json& ratios = json["ratio_block_21"][pair];
+    ASSERT_EQ(result.score.ratio.size(), ratios.size());
+    for (size_t j = 0; j < ratios.size(); ++j) {
+      EXPECT_NEAR(result.score.ratio[j], ratios[j].get<double>(), 1e-5)
+          << pair << " query " << j;
+    }
+    EXPECT_NEAR(
+        result.score.alpha, json["alpha_block_21"][pair].get<double>(), 1e-5);
+  }
+}
+
+TEST(VggtPredictorTest, PaperMatchScoreOfBothFixturePairs) {
+  const VggtPredictor predictor(TinyOptions());
+  const auto io = SafetensorsFile::Open(Fixture("attn_tiny.io.safetensors"));
+  const nlohmann::json json = Json("attn_tiny.json");
+  MatchScoreOptions paper;
+  paper.formula = MatchFormula::kPaper;
+  for (const std::string pair : {"identical", "unrelated"}) {
+    for (int layer : {21, 22, 23}) {
       const VggtPredictor::MatchResult result =
-          predictor.Match(Frames(*io, pair + ".images"), layer);
+          predictor.Match(Frames(*io, pair + ".images"), layer, paper);
       const double expected =
           json["alpha_per_block"][pair][layer].get<double>();
       EXPECT_NEAR(result.score.alpha, expected, 1e-5) << pair << " " << layer;
-      EXPECT_EQ(result.qk.num_heads, 4);
-      EXPECT_EQ(result.qk.tokens_per_frame, 33);
-      EXPECT_EQ(result.qk.patch_start, 5);
       EXPECT_EQ(result.score.gamma.size(), 28u);
     }
   }
+}
+
+// One pass gives both the loop-pair prediction and the match score, equal to
+// what the two separate calls give.
+TEST(VggtPredictorTest, PredictPairIsPredictAndMatchInOnePass) {
+  const VggtPredictor predictor(TinyOptions());
+  const auto io = SafetensorsFile::Open(Fixture("attn_tiny.io.safetensors"));
+  const nlohmann::json json = Json("attn_tiny.upstream.json");
+  const ImageBatch frames = Frames(*io, "unrelated.images");
+  EXPECT_EQ(predictor.num_forward_passes(), 0);
+  const VggtPredictor::PairResult pair = predictor.PredictPair(frames);
+  EXPECT_EQ(predictor.num_forward_passes(), 1);
+  EXPECT_NEAR(pair.match.score.alpha,
+              json["alpha_block_21"]["unrelated"].get<double>(),
+              1e-5);
+  const VggtPrediction alone = predictor.Predict(frames);
+  const VggtPredictor::MatchResult match = predictor.Match(frames);
+  EXPECT_EQ(predictor.num_forward_passes(), 3);
+  EXPECT_EQ(pair.prediction.num_frames, 2);
+  EXPECT_LT(MaxAbsDiff(pair.prediction.pose_enc, alone.pose_enc), 1e-6);
+  EXPECT_LT(MaxAbsDiff(pair.prediction.depth, alone.depth), 1e-6);
+  EXPECT_LT(MaxAbsDiff(pair.match.qk.q, match.qk.q), 1e-6);
+  EXPECT_NEAR(pair.match.score.alpha, match.score.alpha, 1e-9);
+  MatchScoreOptions paper;
+  paper.formula = MatchFormula::kPaper;
+  EXPECT_NEAR(
+      predictor.PredictPair(frames, 23, paper).match.score.alpha,
+      Json("attn_tiny.json")["alpha_per_block"]["unrelated"][23].get<double>(),
+      1e-5);
+  EXPECT_THROW(predictor.PredictPair(frames, 24), InputError);
 }
 
 TEST(VggtPredictorTest, Bf16RunStaysCloseToFloat32) {

@@ -79,14 +79,32 @@ class VggtPredictor {
 
   // The q/k of global block `layer` for a 2-frame input (query frame first,
   // as in METHOD.md §5) and their match score. Runs the aggregator only up
-  // to that block.
+  // to that block. Throws InputError unless there are 2 frames and `layer`
+  // is a global block of the model.
   struct MatchResult {
     AttentionQk qk;
     MatchScore score;
   };
   MatchResult Match(const ImageBatch& pair,
-                    int layer,
+                    int layer = kDefaultMatchLayer,
                     const MatchScoreOptions& options = {}) const;
+
+  // Predict and Match of a 2-frame loop pair [query, retrieved] from one
+  // forward pass, as the released VGGT-SLAM verifies a loop (METHOD.md §5):
+  // the q/k of global block `layer` are captured on the way through the
+  // aggregator. Same outputs as Predict(pair) and Match(pair, layer,
+  // options); same errors as Match.
+  struct PairResult {
+    VggtPrediction prediction;
+    MatchResult match;
+  };
+  PairResult PredictPair(const ImageBatch& pair,
+                         int layer = kDefaultMatchLayer,
+                         const MatchScoreOptions& options = {}) const;
+
+  // Forward passes started by Predict, Match and PredictPair so far (one
+  // each), for tests and timing reports.
+  int64_t num_forward_passes() const;
 
   const VggtConfig& config() const;
   ComputeDevice device() const;  // resolved (never kAuto)
