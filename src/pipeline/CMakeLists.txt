@@ -35,4 +35,4 @@ vggt_slam_add_test(pipeline_vggt_submap_predictor_test
   SOURCES vggt_submap_predictor_test.cc
   DEPS vggt_slam::pipeline LABELS parity)
 vggt_slam_add_test(pipeline_reconstruct_test SOURCES reconstruct_test.cc
-  DEPS vggt_slam::pipeline LABELS unit)
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)

@@ -136,6 +136,8 @@ json RunFingerprint(const ReconstructOptions& options,
           {"max_loops", options.retrieval.max_loops},
           {"match_threshold", options.match_threshold},
           {"match_layer", options.match_layer},
+          {"match_formula", MatchFormulaName(options.match_formula)},
+          {"lc_rerank_topk", options.lc_rerank_topk},
           {"camera_model", CameraModelName(options.camera_model)},
           {"intrinsics", options.intrinsics},
           {"predictor", predictor},
@@ -170,8 +172,11 @@ class Pipeline {
     result_.retrieval =
         extractor != nullptr ? extractor->Describe() : retrieval_note;
     if (extractor != nullptr) {
+      // Re-ranking scores lc_rerank_topk candidates per loop kept.
+      RetrievalOptions retrieval = options.retrieval;
+      retrieval.max_loops *= options.lc_rerank_topk;
       database_ = std::make_unique<DescriptorDatabase>(extractor->dimension(),
-                                                       options.retrieval);
+                                                       retrieval);
     }
   }
 
@@ -187,10 +192,28 @@ class Pipeline {
   void AddToGraph(SubmapRecord* record,
                   const std::vector<KeyframeImage>* live,
                   SubmapSummary* summary);
-  void VerifyLoop(const LoopCandidate& candidate,
+  // A retrieval candidate with its loop pair predicted and scored.
+  struct ScoredCandidate {
+    LoopAttempt attempt;
+    LoopPairPrediction pair;
+    KeyframeImage retrieved;
+  };
+  // Verifies the candidates (METHOD.md §5): each is scored in the pass that
+  // predicts its loop pair; with lc_rerank_topk 1 each one passing
+  // match_threshold is added, otherwise the best max_loops of them by alpha.
+  void VerifyLoops(const std::vector<LoopCandidate>& candidates,
+                   const std::vector<KeyframeImage>& live,
+                   SubmapRecord* record,
+                   SubmapSummary* summary);
+  ScoredCandidate ScoreCandidate(const LoopCandidate& candidate,
+                                 const std::vector<KeyframeImage>& live,
+                                 SubmapRecord* record);
+  // Adds a scored candidate that passed the threshold to the graph.
+  void AcceptLoop(ScoredCandidate* scored,
                   const std::vector<KeyframeImage>& live,
                   SubmapRecord* record,
                   SubmapSummary* summary);
+  int NextLoopIndex(const SubmapRecord& record) const;
   void AddLoop(const SubmapPrediction& loop_submap,
                const LoopAttempt& attempt,
                const SubmapPrediction& query_submap,
@@ -572,9 +595,7 @@ void Pipeline::AddToGraph(SubmapRecord* record,
       const std::vector<LoopCandidate> candidates =
           database_->FindLoopCandidates(k, record->descriptors);
       result_.timings.retrieval_s += timer.ElapsedSeconds();
-      for (const LoopCandidate& candidate : candidates) {
-        VerifyLoop(candidate, *live, record, summary);
-      }
+      VerifyLoops(candidates, *live, record, summary);
     } else {
       size_t next_loop = 0;
       for (const LoopAttempt& attempt : record->loops) {
@@ -635,15 +656,21 @@ void Pipeline::AddToGraph(SubmapRecord* record,
   LogInfo(line.str());
 }
 
-void Pipeline::VerifyLoop(const LoopCandidate& candidate,
-                          const std::vector<KeyframeImage>& live,
-                          SubmapRecord* record,
-                          SubmapSummary* summary) {
+int Pipeline::NextLoopIndex(const SubmapRecord& record) const {
+  return kLoopSubmapBase + result_.num_loops_accepted +
+         static_cast<int>(record.loop_submaps.size());
+}
+
+Pipeline::ScoredCandidate Pipeline::ScoreCandidate(
+    const LoopCandidate& candidate,
+    const std::vector<KeyframeImage>& live,
+    SubmapRecord* record) {
   const int k = record->prediction.submap_index;
   const KeyframeImage& query = live.at(candidate.query_frame);
   const int retrieved_keyframe =
       submap_keyframes_.at(candidate.submap_index).at(candidate.frame_index);
-  LoopAttempt attempt;
+  ScoredCandidate scored;
+  LoopAttempt& attempt = scored.attempt;
   attempt.query_submap = k;
   attempt.query_frame = candidate.query_frame;
   attempt.query_keyframe = query.keyframe_index;
@@ -653,46 +680,106 @@ void Pipeline::VerifyLoop(const LoopCandidate& candidate,
   attempt.retrieved_keyframe = retrieved_keyframe;
   attempt.retrieved_image = keyframes_.at(retrieved_keyframe).name;
   attempt.distance = candidate.distance;
-
   Timer timer;
-  const KeyframeImage retrieved = LoadKeyframe(retrieved_keyframe);
+  scored.retrieved = LoadKeyframe(retrieved_keyframe);
   result_.timings.image_reading_s += timer.ElapsedSeconds();
   timer.Restart();
+  // One network pass gives the pair's prediction and its score; the index is
+  // the one the loop gets when it is the next accepted.
   PredictorTiming timing;
-  attempt.alpha = predictor_.MatchScore(query, retrieved, &timing);
+  scored.pair = predictor_.PredictLoopPair(
+      query, scored.retrieved, NextLoopIndex(*record), &timing);
+  attempt.alpha = scored.pair.alpha;
   if (!std::isfinite(attempt.alpha)) attempt.alpha = 0.0;
   if (attempt.alpha < options_.match_threshold) {
     attempt.outcome = "rejected: alpha below --match_threshold " +
                       Fixed(options_.match_threshold, 3);
-  } else {
-    const int loop_index = kLoopSubmapBase + result_.num_loops_accepted +
-                           static_cast<int>(record->loop_submaps.size());
-    SubmapPrediction loop_submap = predictor_.PredictSubmap(
-        {&query, &retrieved}, loop_index, true, &timing);
-    std::vector<std::string> fallbacks;
-    Finalize(&loop_submap, {&query, &retrieved}, &fallbacks);
-    for (const std::string& fallback : fallbacks) {
-      record->fallbacks.push_back("loop pair: " + fallback);
-      LogWarning("submap " + std::to_string(k) + ", loop pair: " + fallback);
-    }
-    attempt.loop_submap_index = loop_index;
-    try {
-      AddLoop(loop_submap, attempt, record->prediction, summary);
-      attempt.accepted = true;
-      attempt.outcome = "accepted";
-      record->loop_submaps.push_back(std::move(loop_submap));
-    } catch (const InputError& error) {
-      // The graph validates before it changes anything, so a refused loop
-      // leaves no trace.
-      attempt.loop_submap_index = -1;
-      attempt.outcome =
-          std::string("rejected by the back end: ") + error.what();
-    }
   }
   const double seconds = timer.ElapsedSeconds();
   record->verification_s += seconds;
   result_.timings.verification_s += seconds;
-  record->loops.push_back(attempt);
+  return scored;
+}
+
+void Pipeline::AcceptLoop(ScoredCandidate* scored,
+                          const std::vector<KeyframeImage>& live,
+                          SubmapRecord* record,
+                          SubmapSummary* summary) {
+  const Timer timer;
+  const int k = record->prediction.submap_index;
+  LoopAttempt& attempt = scored->attempt;
+  const KeyframeImage& query = live.at(attempt.query_frame);
+  SubmapPrediction& loop_submap = scored->pair.submap;
+  const int loop_index = NextLoopIndex(*record);
+  loop_submap.submap_index = loop_index;
+  loop_submap.is_loop_closure = true;
+  std::vector<std::string> fallbacks;
+  Finalize(&loop_submap, {&query, &scored->retrieved}, &fallbacks);
+  for (const std::string& fallback : fallbacks) {
+    record->fallbacks.push_back("loop pair: " + fallback);
+    LogWarning("submap " + std::to_string(k) + ", loop pair: " + fallback);
+  }
+  attempt.loop_submap_index = loop_index;
+  try {
+    AddLoop(loop_submap, attempt, record->prediction, summary);
+    attempt.accepted = true;
+    attempt.outcome = "accepted";
+    record->loop_submaps.push_back(std::move(loop_submap));
+  } catch (const InputError& error) {
+    // The graph validates before it changes anything, so a refused loop
+    // leaves no trace.
+    attempt.loop_submap_index = -1;
+    attempt.outcome = std::string("rejected by the back end: ") + error.what();
+  }
+  const double seconds = timer.ElapsedSeconds();
+  record->verification_s += seconds;
+  result_.timings.verification_s += seconds;
+}
+
+void Pipeline::VerifyLoops(const std::vector<LoopCandidate>& candidates,
+                           const std::vector<KeyframeImage>& live,
+                           SubmapRecord* record,
+                           SubmapSummary* summary) {
+  if (options_.lc_rerank_topk == 1) {
+    // Each candidate on its own, in retrieval order.
+    for (const LoopCandidate& candidate : candidates) {
+      ScoredCandidate scored = ScoreCandidate(candidate, live, record);
+      if (scored.attempt.outcome.empty()) {
+        AcceptLoop(&scored, live, record, summary);
+      }
+      record->loops.push_back(std::move(scored.attempt));
+    }
+  } else {
+    // Re-ranking (paper §IV-C): all candidates scored, the best max_loops by
+    // alpha among those passing the threshold kept (ties: retrieval order),
+    // added in retrieval order.
+    std::vector<ScoredCandidate> scored;
+    for (const LoopCandidate& candidate : candidates) {
+      scored.push_back(ScoreCandidate(candidate, live, record));
+    }
+    std::vector<size_t> passing;
+    for (size_t i = 0; i < scored.size(); ++i) {
+      if (scored[i].attempt.outcome.empty()) passing.push_back(i);
+    }
+    std::stable_sort(passing.begin(), passing.end(), [&](size_t a, size_t b) {
+      return scored[a].attempt.alpha > scored[b].attempt.alpha;
+    });
+    const size_t keep = std::min(
+        passing.size(), static_cast<size_t>(options_.retrieval.max_loops));
+    std::vector<bool> chosen(scored.size(), false);
+    for (size_t r = 0; r < keep; ++r) chosen[passing[r]] = true;
+    for (size_t i = 0; i < scored.size(); ++i) {
+      if (chosen[i]) {
+        AcceptLoop(&scored[i], live, record, summary);
+      } else if (scored[i].attempt.outcome.empty()) {
+        scored[i].attempt.outcome =
+            "rejected: re-ranked below the best " +
+            std::to_string(options_.retrieval.max_loops) + " of " +
+            std::to_string(scored.size()) + " candidates by alpha";
+      }
+      record->loops.push_back(std::move(scored[i].attempt));
+    }
+  }
 }
 
 void Pipeline::AddLoop(const SubmapPrediction& loop_submap,
@@ -850,6 +937,8 @@ bool ReconstructOptions::Check(std::string* why) const {
             << match_threshold;
   } else if (match_layer < 0) {
     problem << "--match_layer must be >= 0, got " << match_layer;
+  } else if (lc_rerank_topk < 1) {
+    problem << "--lc_rerank_topk must be >= 1, got " << lc_rerank_topk;
   } else if (camera_model == CameraModel::kKnown &&
              !(intrinsics[0] > 0.0 && intrinsics[1] > 0.0)) {
     problem << "--camera_model known needs --intrinsics fx,fy,cx,cy";
@@ -966,7 +1055,9 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
     SimDescriptorExtractor truth(predictor);
     return RunReconstruction(options, predictor, &truth, "");
   }
-  VggtSubmapPredictor predictor(options.vggt, options.match_layer);
+  MatchScoreOptions match;
+  match.formula = options.match_formula;
+  VggtSubmapPredictor predictor(options.vggt, options.match_layer, match);
   std::unique_ptr<SaladDescriptorExtractor> salad;
   if (!options.retrieval_model_path.empty()) {
     SaladOptions salad_options;

@@ -49,6 +49,8 @@ json OptionsJson(const ReconstructOptions& options) {
       {"lc_threshold", options.retrieval.lc_threshold},
       {"match_threshold", options.match_threshold},
       {"match_layer", options.match_layer},
+      {"match_formula", MatchFormulaName(options.match_formula)},
+      {"lc_rerank_topk", options.lc_rerank_topk},
       {"camera_model", CameraModelName(options.camera_model)},
       {"intrinsics",
        options.camera_model == CameraModel::kKnown ? json(options.intrinsics)

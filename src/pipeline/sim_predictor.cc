@@ -103,6 +103,19 @@ double SimSubmapPredictor::MatchScore(const KeyframeImage& query,
   return alpha;
 }
 
+// The simulator has no network pass to share: the pair is simulated and its
+// view overlap computed, as the two separate calls do.
+LoopPairPrediction SimSubmapPredictor::PredictLoopPair(
+    const KeyframeImage& query,
+    const KeyframeImage& retrieved,
+    int submap_index,
+    PredictorTiming* timing) {
+  LoopPairPrediction pair;
+  pair.submap = PredictSubmap({&query, &retrieved}, submap_index, true, timing);
+  pair.alpha = MatchScore(query, retrieved, timing);
+  return pair;
+}
+
 SimDescriptorExtractor::SimDescriptorExtractor(
     const SimSubmapPredictor& predictor)
     : predictor_(predictor) {}

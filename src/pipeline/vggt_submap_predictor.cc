@@ -67,46 +67,13 @@ Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& matrix) {
   return u * svd.matrixV().transpose();
 }
 
-}  // namespace
-
-VggtSubmapPredictor::VggtSubmapPredictor(const VggtOptions& options,
-                                         int match_layer)
-    : predictor_(std::make_unique<VggtPredictor>(options)),
-      match_layer_(match_layer) {
-  const int depth = predictor_->config().aggregator.depth;
-  if (match_layer < 0 || match_layer >= depth) {
-    VGGT_SLAM_THROW_INPUT("--match_layer "
-                          << match_layer << " is not a global block of "
-                          << predictor_->config().name << " (valid: 0.."
-                          << depth - 1 << ")");
-  }
-}
-
-VggtSubmapPredictor::~VggtSubmapPredictor() = default;
-
-std::string VggtSubmapPredictor::Describe() const {
-  std::ostringstream text;
-  text << predictor_->config().name << " ("
-       << predictor_->weights_path().string() << ", "
-       << ComputeDeviceName(predictor_->device()) << ", "
-       << PrecisionName(predictor_->precision()) << ")";
-  return text.str();
-}
-
-SubmapPrediction VggtSubmapPredictor::PredictSubmap(
-    const std::vector<const KeyframeImage*>& frames,
-    int submap_index,
-    bool is_loop_closure,
-    PredictorTiming* timing) {
-  VGGT_SLAM_CHECK(!frames.empty(), "a submap needs frames");
-  Timer timer;
-  const PaddedBatch padded = PreprocessFrames(frames);
-  if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
-  timer.Restart();
-  const VggtPrediction out = predictor_->Predict(padded.batch);
-  if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
-
-  timer.Restart();
+// The network's outputs as the pipeline's submap: poses relative to frame 0
+// (re-orthonormalised), each frame cropped back to its own grid.
+SubmapPrediction ToSubmap(const VggtPrediction& out,
+                          const PaddedBatch& padded,
+                          const std::vector<const KeyframeImage*>& frames,
+                          int submap_index,
+                          bool is_loop_closure) {
   SubmapPrediction prediction;
   prediction.submap_index = submap_index;
   prediction.is_loop_closure = is_loop_closure;
@@ -149,6 +116,53 @@ SubmapPrediction VggtSubmapPredictor::PredictSubmap(
                 frame.confidence.data());
     prediction.frames.push_back(std::move(frame));
   }
+  return prediction;
+}
+
+}  // namespace
+
+VggtSubmapPredictor::VggtSubmapPredictor(const VggtOptions& options,
+                                         int match_layer,
+                                         const MatchScoreOptions& match)
+    : predictor_(std::make_unique<VggtPredictor>(options)),
+      match_layer_(match_layer),
+      match_(match) {
+  const int depth = predictor_->config().aggregator.depth;
+  if (match_layer < 0 || match_layer >= depth) {
+    VGGT_SLAM_THROW_INPUT("--match_layer "
+                          << match_layer << " is not a global block of "
+                          << predictor_->config().name << " (valid: 0.."
+                          << depth - 1 << ")");
+  }
+}
+
+VggtSubmapPredictor::~VggtSubmapPredictor() = default;
+
+std::string VggtSubmapPredictor::Describe() const {
+  std::ostringstream text;
+  text << predictor_->config().name << " ("
+       << predictor_->weights_path().string() << ", "
+       << ComputeDeviceName(predictor_->device()) << ", "
+       << PrecisionName(predictor_->precision()) << ")";
+  return text.str();
+}
+
+SubmapPrediction VggtSubmapPredictor::PredictSubmap(
+    const std::vector<const KeyframeImage*>& frames,
+    int submap_index,
+    bool is_loop_closure,
+    PredictorTiming* timing) {
+  VGGT_SLAM_CHECK(!frames.empty(), "a submap needs frames");
+  Timer timer;
+  const PaddedBatch padded = PreprocessFrames(frames);
+  if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
+  timer.Restart();
+  const VggtPrediction out = predictor_->Predict(padded.batch);
+  if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
+
+  timer.Restart();
+  SubmapPrediction prediction =
+      ToSubmap(out, padded, frames, submap_index, is_loop_closure);
   if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
   return prediction;
 }
@@ -161,9 +175,30 @@ double VggtSubmapPredictor::MatchScore(const KeyframeImage& query,
   if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
   timer.Restart();
   const double alpha =
-      predictor_->Match(padded.batch, match_layer_).score.alpha;
+      predictor_->Match(padded.batch, match_layer_, match_).score.alpha;
   if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
   return alpha;
+}
+
+LoopPairPrediction VggtSubmapPredictor::PredictLoopPair(
+    const KeyframeImage& query,
+    const KeyframeImage& retrieved,
+    int submap_index,
+    PredictorTiming* timing) {
+  Timer timer;
+  const std::vector<const KeyframeImage*> frames = {&query, &retrieved};
+  const PaddedBatch padded = PreprocessFrames(frames);
+  if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
+  timer.Restart();
+  const VggtPredictor::PairResult out =
+      predictor_->PredictPair(padded.batch, match_layer_, match_);
+  if (timing != nullptr) timing->network_s += timer.ElapsedSeconds();
+  timer.Restart();
+  LoopPairPrediction pair;
+  pair.submap = ToSubmap(out.prediction, padded, frames, submap_index, true);
+  pair.alpha = out.match.score.alpha;
+  if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
+  return pair;
 }
 
 }  // namespace vggt_slam

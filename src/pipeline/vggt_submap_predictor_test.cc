@@ -102,7 +102,7 @@ void ExpectFrameIsDirect(const FramePrediction& frame,
 class VggtSubmapPredictorTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
-    submap_predictor_ = new VggtSubmapPredictor(TinyOptions(), 22);
+    submap_predictor_ = new VggtSubmapPredictor(TinyOptions());
     direct_ = new VggtPredictor(TinyOptions());
   }
   static void TearDownTestSuite() {
@@ -167,15 +167,44 @@ TEST_F(VggtSubmapPredictorTest, MatchScoreIsTheDirectAlpha) {
   PredictorTiming timing;
   const double alpha = submap_predictor_->MatchScore(query, retrieved, &timing);
   const double direct =
-      direct_->Match(PreprocessImages({query.image, retrieved.image}), 22)
+      direct_->Match(PreprocessImages({query.image, retrieved.image}))
           .score.alpha;
   EXPECT_EQ(alpha, direct);
   EXPECT_GT(timing.network_s, 0.0);
   // Query first: the score is not symmetric, so the order is checked.
   const double swapped =
-      direct_->Match(PreprocessImages({retrieved.image, query.image}), 22)
+      direct_->Match(PreprocessImages({retrieved.image, query.image}))
           .score.alpha;
   EXPECT_NE(alpha, swapped);
+}
+
+// One pass gives what PredictSubmap and MatchScore give separately.
+TEST_F(VggtSubmapPredictorTest, LoopPairIsPredictSubmapAndMatchScore) {
+  const KeyframeImage query = Keyframe(300, 0);
+  const KeyframeImage retrieved = Keyframe(10, 1);
+  PredictorTiming timing;
+  const LoopPairPrediction pair =
+      submap_predictor_->PredictLoopPair(query, retrieved, 7, &timing);
+  EXPECT_GT(timing.network_s, 0.0);
+  EXPECT_EQ(pair.submap.submap_index, 7);
+  EXPECT_TRUE(pair.submap.is_loop_closure);
+  EXPECT_EQ(pair.alpha,
+            submap_predictor_->MatchScore(query, retrieved, nullptr));
+  const SubmapPrediction separate =
+      submap_predictor_->PredictSubmap({&query, &retrieved}, 7, true, nullptr);
+  ASSERT_EQ(pair.submap.frames.size(), 2u);
+  for (size_t f = 0; f < 2; ++f) {
+    EXPECT_EQ(pair.submap.frames[f].keyframe_index,
+              separate.frames[f].keyframe_index);
+    EXPECT_EQ(pair.submap.frames[f].depth, separate.frames[f].depth);
+    EXPECT_TRUE(pair.submap.frames[f].cam_from_world.isApprox(
+        separate.frames[f].cam_from_world, 1e-9));
+  }
+  // The released formula at block 21, as the library computes it.
+  const double direct =
+      direct_->Match(PreprocessImages({query.image, retrieved.image}), 21)
+          .score.alpha;
+  EXPECT_EQ(pair.alpha, direct);
 }
 
 TEST_F(VggtSubmapPredictorTest, DescribeNamesTheNetwork) {

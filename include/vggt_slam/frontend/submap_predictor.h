@@ -33,6 +33,12 @@ struct PredictorTiming {
   double network_s = 0.0;     // the network itself (or the simulator)
 };
 
+// A loop pair's 2-frame submap and its match score, from one network pass.
+struct LoopPairPrediction {
+  SubmapPrediction submap;  // as PredictSubmap(..., is_loop_closure = true)
+  double alpha = 0.0;       // as MatchScore
+};
+
 class SubmapPredictor {
  public:
   virtual ~SubmapPredictor() = default;
@@ -57,6 +63,16 @@ class SubmapPredictor {
   virtual double MatchScore(const KeyframeImage& query,
                             const KeyframeImage& retrieved,
                             PredictorTiming* timing) = 0;
+
+  // What verifying a loop needs (METHOD.md §5): the loop-closure submap of
+  // [query, retrieved] with index `submap_index` and the pair's match score,
+  // from one pass through the network, as the released VGGT-SLAM computes
+  // the score inside the 2-frame prediction. Same results as PredictSubmap
+  // and MatchScore; same errors.
+  virtual LoopPairPrediction PredictLoopPair(const KeyframeImage& query,
+                                             const KeyframeImage& retrieved,
+                                             int submap_index,
+                                             PredictorTiming* timing) = 0;
 };
 
 class DescriptorExtractor {

@@ -19,6 +19,7 @@
 #include "vggt_slam/frontend/retrieval.h"
 #include "vggt_slam/frontend/submap_predictor.h"
 #include "vggt_slam/io/export.h"
+#include "vggt_slam/nn/match_score.h"
 #include "vggt_slam/nn/vggt.h"
 #include "vggt_slam/pipeline/cache.h"
 #include "vggt_slam/pipeline/image_input.h"
@@ -63,8 +64,13 @@ struct ReconstructOptions {
   RetrievalOptions retrieval;
   // A loop candidate is accepted when its match score is at least this.
   double match_threshold = 0.85;
-  // Global-attention block of the match score (METHOD.md §5).
-  int match_layer = 22;
+  // Global-attention block of the match score (METHOD.md §5; 0-based).
+  int match_layer = kDefaultMatchLayer;
+  // --match_formula: the authors' released formula (default) or the paper's.
+  MatchFormula match_formula = MatchFormula::kReleased;
+  // --lc_rerank_topk: retrieval candidates scored with alpha per accepted
+  // loop; the best-scoring one is kept (1: every candidate on its own).
+  int lc_rerank_topk = 1;
   // --camera_model and --intrinsics (fx, fy, cx, cy in original pixels).
   CameraModel camera_model = CameraModel::kAuto;
   std::array<double, 4> intrinsics = {0.0, 0.0, 0.0, 0.0};

@@ -63,6 +63,10 @@ class SimSubmapPredictor : public SubmapPredictor {
   double MatchScore(const KeyframeImage& query,
                     const KeyframeImage& retrieved,
                     PredictorTiming* timing) override;
+  LoopPairPrediction PredictLoopPair(const KeyframeImage& query,
+                                     const KeyframeImage& retrieved,
+                                     int submap_index,
+                                     PredictorTiming* timing) override;
 
   const SimPredictorOptions& options() const { return options_; }
   const SimSequence& sequence() const { return *sequence_; }

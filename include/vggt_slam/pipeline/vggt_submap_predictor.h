@@ -23,9 +23,11 @@ namespace vggt_slam {
 class VggtSubmapPredictor : public SubmapPredictor {
  public:
   // Loads the network (VggtPredictor). `match_layer` is the global block of
-  // the match score. Throws InputError for bad weights, config or device, or
-  // a layer the network does not have.
-  VggtSubmapPredictor(const VggtOptions& options, int match_layer);
+  // the match score, `match` its formula. Throws InputError for bad weights,
+  // config or device, or a layer the network does not have.
+  explicit VggtSubmapPredictor(const VggtOptions& options,
+                               int match_layer = kDefaultMatchLayer,
+                               const MatchScoreOptions& match = {});
   ~VggtSubmapPredictor() override;
 
   std::string Describe() const override;
@@ -37,10 +39,15 @@ class VggtSubmapPredictor : public SubmapPredictor {
   double MatchScore(const KeyframeImage& query,
                     const KeyframeImage& retrieved,
                     PredictorTiming* timing) override;
+  LoopPairPrediction PredictLoopPair(const KeyframeImage& query,
+                                     const KeyframeImage& retrieved,
+                                     int submap_index,
+                                     PredictorTiming* timing) override;
 
  private:
   std::unique_ptr<VggtPredictor> predictor_;
   int match_layer_;
+  MatchScoreOptions match_;
 };
 
 }  // namespace vggt_slam
