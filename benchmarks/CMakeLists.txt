@@ -17,6 +17,8 @@ vggt_slam_add_benchmark(evaluate_benchmark SOURCES evaluate_benchmark.cc DEPS vg
 # Not a Google Benchmark: one long run per case, each in a child process.
 vggt_slam_add_benchmark(vggt_benchmark SOURCES vggt_benchmark.cc DEPS vggt_slam::nn torch)
 target_include_directories(vggt_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
+vggt_slam_add_benchmark(loop_verification_benchmark SOURCES loop_verification_benchmark.cc
+  DEPS vggt_slam::pipeline)
 vggt_slam_add_benchmark(salad_benchmark SOURCES salad_benchmark.cc DEPS vggt_slam::nn torch)
 target_include_directories(salad_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
 # Not a Google Benchmark either: one growing graph per configuration.

@@ -20,20 +20,30 @@ int RunMatchScore(int argc, char** argv) {
   model.Add(*app);
   std::string image1;
   std::string image2;
-  int layer = 22;
+  int layer = kDefaultMatchLayer;
+  std::string formula = "released";
   app->add_option("--image1", image1, "Query image (frame 0)")->required();
   app->add_option("--image2", image2, "Retrieved image (frame 1)")->required();
   app->add_option("--layer",
                   layer,
                   "Global attention block (0-based) whose q/k are used")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--match_formula",
+                  formula,
+                  "released (the authors' code, default) or paper (the "
+                  "paper's equation); METHOD.md section 5")
+      ->check(CLI::IsMember({"released", "paper"}));
   if (int rc = Parse(*app, argc, argv); rc >= 0) return rc;
   return RunGuarded("match_score", [&] {
     const ImageBatch pair =
         PreprocessImages({ReadImage(image1), ReadImage(image2)});
+    MatchScoreOptions options;
+    options.formula = ParseMatchFormula(formula);
     const VggtPredictor predictor(model.Options());
-    const VggtPredictor::MatchResult result = predictor.Match(pair, layer);
+    const VggtPredictor::MatchResult result =
+        predictor.Match(pair, layer, options);
     std::cout << "layer " << layer << "\n";
+    std::cout << "formula " << MatchFormulaName(options.formula) << "\n";
     std::cout.precision(17);
     std::cout << "alpha " << result.score.alpha << "\n";
     return kExitOk;

@@ -31,6 +31,8 @@ int RunReconstruct(int argc, char** argv) {
   double lc_threshold = options.retrieval.lc_threshold;
   double match_threshold = options.match_threshold;
   int match_layer = options.match_layer;
+  std::string match_formula = MatchFormulaName(options.match_formula);
+  int lc_rerank_topk = options.lc_rerank_topk;
   std::string alignment = "calib-scale";
   int max_image_count = 0;
   int image_stride = 1;
@@ -94,6 +96,16 @@ int RunReconstruct(int argc, char** argv) {
                   match_layer,
                   "Global-attention block of the match score (0-based)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--match_formula",
+                  match_formula,
+                  "Match score: released (the authors' code, which the 0.85 "
+                  "threshold was tuned on) or paper (the paper's equation)")
+      ->check(CLI::IsMember({"released", "paper"}));
+  app->add_option("--lc_rerank_topk",
+                  lc_rerank_topk,
+                  "Retrieval candidates scored with the match score per "
+                  "loop; the best one is kept (1: no re-ranking)")
+      ->check(CLI::PositiveNumber);
   app->add_option("--alignment",
                   alignment,
                   "Inter-submap alignment: calib-scale (VGGT-SLAM 2.0), sim3 "
@@ -168,6 +180,8 @@ int RunReconstruct(int argc, char** argv) {
     options.retrieval.lc_threshold = lc_threshold;
     options.match_threshold = match_threshold;
     options.match_layer = match_layer;
+    options.match_formula = ParseMatchFormula(match_formula);
+    options.lc_rerank_topk = lc_rerank_topk;
     options.camera_model = ParseCameraModel(camera_model);
     if (!intrinsics.empty()) options.intrinsics = ParseIntrinsics(intrinsics);
     ResolveExportFlags(export_flags, &options.exports);

@@ -149,6 +149,10 @@ TEST(ReconstructCommandTest, TinyVggtRunsEveryStageOnSevenScenes) {
     EXPECT_TRUE(std::isfinite(loop["alpha"].get<double>()));
     EXPECT_FALSE(loop["outcome"].get<std::string>().empty());
   }
+  // METHOD.md §5 defaults, recorded for reproduction.
+  EXPECT_EQ(report["options"]["match_layer"], 21);
+  EXPECT_EQ(report["options"]["match_formula"], "released");
+  EXPECT_EQ(report["options"]["lc_rerank_topk"], 1);
   for (const char* stage : {"keyframe_selection",
                             "preprocessing",
                             "network",
@@ -170,6 +174,66 @@ TEST(ReconstructCommandTest, TinyVggtRunsEveryStageOnSevenScenes) {
   EXPECT_EQ(static_cast<int>(trajectory.size()), keyframes);
   // 7-Scenes names give the frame numbers as stamps.
   EXPECT_EQ(trajectory.timestamps_s.front(), 0.0);
+}
+
+// --match_formula paper and --lc_rerank_topk 2 reach the pipeline: recorded
+// in report.json, at most 2 candidates scored and 1 kept per submap, and the
+// paper formula's scores differ from the released formula's on the same
+// pairs (the default run above uses the same images).
+TEST(ReconstructCommandTest, TinyVggtMatchFormulaAndRerankingOptions) {
+  const fs::path images = ColourFolder("reconstruct_rerank_in", 0, 399, 1);
+  const std::string common = TinyVggt() + TinySalad() +
+                             " --image_stride 10 --max_image_count 14"
+                             " --submap_size 2 --match_threshold 0";
+  const fs::path released = testing::MakeTempDir("reconstruct_released_out");
+  ASSERT_EQ(Cli("reconstruct --image_path " + Quoted(images) +
+                " --output_path " + Quoted(released) + common)
+                .exit_code,
+            0);
+  const fs::path paper = testing::MakeTempDir("reconstruct_paper_out");
+  const testing::CommandResult run =
+      Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+          Quoted(paper) + common + " --match_formula paper --lc_rerank_topk 2");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json report = ReadJson(paper / "report.json");
+  EXPECT_EQ(report["options"]["match_formula"], "paper");
+  EXPECT_EQ(report["options"]["lc_rerank_topk"], 2);
+  // Per submap: the candidates' alphas and those re-ranked out.
+  std::map<int, std::vector<double>> alphas, reranked_out;
+  std::map<std::pair<int, int>, double> paper_alpha;
+  for (const json& loop : report["loops"]) {
+    const int submap = loop["query_submap"].get<int>();
+    const double alpha = loop["alpha"].get<double>();
+    alphas[submap].push_back(alpha);
+    if (loop["outcome"].get<std::string>().find("re-ranked") !=
+        std::string::npos) {
+      reranked_out[submap].push_back(alpha);
+    }
+    paper_alpha[{loop["query_keyframe"].get<int>(),
+                 loop["retrieved_keyframe"].get<int>()}] = alpha;
+  }
+  ASSERT_FALSE(alphas.empty());
+  bool reranked = false;
+  for (const auto& [submap, scores] : alphas) {
+    ASSERT_LE(scores.size(), 2u) << "submap " << submap;
+    if (scores.size() < 2) continue;
+    // Threshold 0: both pass, the lower one is re-ranked out.
+    reranked = true;
+    ASSERT_EQ(reranked_out[submap].size(), 1u) << "submap " << submap;
+    EXPECT_EQ(reranked_out[submap][0], std::min(scores[0], scores[1]));
+  }
+  EXPECT_TRUE(reranked);
+  int compared = 0;
+  const json released_report = ReadJson(released / "report.json");
+  for (const json& loop : released_report["loops"]) {
+    const auto found =
+        paper_alpha.find({loop["query_keyframe"].get<int>(),
+                          loop["retrieved_keyframe"].get<int>()});
+    if (found == paper_alpha.end()) continue;
+    EXPECT_NE(found->second, loop["alpha"].get<double>());
+    ++compared;
+  }
+  EXPECT_GE(compared, 1);
 }
 
 // Ground truth of the 7-Scenes frames, by frame number (= timestamp).

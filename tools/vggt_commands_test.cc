@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -158,26 +159,47 @@ TEST(InferCommandTest, UsageErrorsExitTwo) {
             2);
 }
 
-TEST(MatchScoreCommandTest, PrintsTheLibraryAlphaLast) {
-  const fs::path dir = testing::MakeTempDir("match_e2e");
-  const std::vector<fs::path> pngs = WriteNetworkSizedPngs(dir, 2);
-  const auto result = RunCommand(
-      CliPath().string() + " match_score" + ModelFlags() + " --image1 " +
-      pngs[0].string() + " --image2 " + pngs[1].string() + " --layer 22");
-  ASSERT_EQ(result.exit_code, 0) << result.err;
-  std::istringstream lines(result.out);
+// The last non-empty line of `text` must be "alpha <value>"; returns value.
+double LastAlpha(const std::string& text) {
+  std::istringstream lines(text);
   std::string line, last;
   while (std::getline(lines, line)) {
     if (!line.empty()) last = line;
   }
-  ASSERT_EQ(last.rfind("alpha ", 0), 0u) << result.out;
-  const double alpha = std::stod(last.substr(6));
+  EXPECT_EQ(last.rfind("alpha ", 0), 0u) << text;
+  return last.rfind("alpha ", 0) == 0 ? std::stod(last.substr(6)) : NAN;
+}
+
+TEST(MatchScoreCommandTest, PrintsTheLibraryAlphaLast) {
+  const fs::path dir = testing::MakeTempDir("match_e2e");
+  const std::vector<fs::path> pngs = WriteNetworkSizedPngs(dir, 2);
+  const std::string command = CliPath().string() + " match_score" +
+                              ModelFlags() + " --image1 " + pngs[0].string() +
+                              " --image2 " + pngs[1].string();
   const ImageBatch pair =
       PreprocessImages({ReadImage(pngs[0]), ReadImage(pngs[1])});
-  const double expected =
-      VggtPredictor(TinyOptions()).Match(pair, 22).score.alpha;
-  EXPECT_EQ(alpha, expected);
-  EXPECT_GT(alpha, 0.0);
+  const VggtPredictor predictor(TinyOptions());
+  // Defaults: block 21, the released formula.
+  const auto defaults = RunCommand(command);
+  ASSERT_EQ(defaults.exit_code, 0) << defaults.err;
+  EXPECT_NE(defaults.out.find("layer 21\n"), std::string::npos)
+      << defaults.out;
+  EXPECT_NE(defaults.out.find("formula released\n"), std::string::npos);
+  const VggtPredictor::MatchResult released = predictor.Match(pair, 21);
+  EXPECT_FALSE(released.score.ratio.empty());  // the released formula's
+  EXPECT_EQ(LastAlpha(defaults.out), released.score.alpha);
+  EXPECT_GT(released.score.alpha, 0.0);
+  // --layer and --match_formula paper.
+  const auto paper =
+      RunCommand(command + " --layer 22 --match_formula paper");
+  ASSERT_EQ(paper.exit_code, 0) << paper.err;
+  MatchScoreOptions options;
+  options.formula = MatchFormula::kPaper;
+  const MatchScore expected = predictor.Match(pair, 22, options).score;
+  EXPECT_FALSE(expected.gamma.empty());
+  EXPECT_EQ(LastAlpha(paper.out), expected.alpha);
+  EXPECT_NE(expected.alpha, released.score.alpha);
+  EXPECT_EQ(RunCommand(command + " --match_formula literal").exit_code, 2);
 }
 
 TEST(ModelInfoCommandTest, CountsParametersPerModule) {
