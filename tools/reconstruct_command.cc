@@ -33,6 +33,7 @@ int RunReconstruct(int argc, char** argv) {
   int match_layer = options.match_layer;
   std::string match_formula = MatchFormulaName(options.match_formula);
   int lc_rerank_topk = options.lc_rerank_topk;
+  std::string salad_input = SaladInputName(options.salad_input);
   std::string alignment = "calib-scale";
   int max_image_count = 0;
   int image_stride = 1;
@@ -66,6 +67,11 @@ int RunReconstruct(int argc, char** argv) {
                   retrieval_model_config,
                   "SALAD config JSON (models/configs/salad-*.json) [default: "
                   "built-in salad-dinov2-b14]");
+  app->add_option("--salad_input",
+                  salad_input,
+                  "What SALAD describes: vggt_crop (the VGGT-preprocessed "
+                  "518-wide crop, as released) or original (the image)")
+      ->check(CLI::IsMember({"vggt_crop", "original"}));
   app->add_option("--submap_size",
                   submap_size,
                   "New keyframes per submap (+1 overlap frame)")
@@ -182,6 +188,7 @@ int RunReconstruct(int argc, char** argv) {
     options.match_layer = match_layer;
     options.match_formula = ParseMatchFormula(match_formula);
     options.lc_rerank_topk = lc_rerank_topk;
+    options.salad_input = ParseSaladInput(salad_input);
     options.camera_model = ParseCameraModel(camera_model);
     if (!intrinsics.empty()) options.intrinsics = ParseIntrinsics(intrinsics);
     ResolveExportFlags(export_flags, &options.exports);

@@ -153,6 +153,7 @@ TEST(ReconstructCommandTest, TinyVggtRunsEveryStageOnSevenScenes) {
   EXPECT_EQ(report["options"]["match_layer"], 21);
   EXPECT_EQ(report["options"]["match_formula"], "released");
   EXPECT_EQ(report["options"]["lc_rerank_topk"], 1);
+  EXPECT_EQ(report["options"]["salad_input"], "vggt_crop");
   for (const char* stage : {"keyframe_selection",
                             "preprocessing",
                             "network",

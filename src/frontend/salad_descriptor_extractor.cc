@@ -1,11 +1,24 @@
 #include "vggt_slam/frontend/salad_descriptor_extractor.h"
 
+#include "vggt_slam/nn/preprocess.h"
 #include "vggt_slam/util/error.h"
 
 namespace vggt_slam {
 
-SaladDescriptorExtractor::SaladDescriptorExtractor(const SaladOptions& options)
-    : predictor_(std::make_unique<SaladPredictor>(options)) {}
+SaladInput ParseSaladInput(const std::string& name) {
+  if (name == "vggt_crop") return SaladInput::kVggtCrop;
+  if (name == "original") return SaladInput::kOriginal;
+  VGGT_SLAM_THROW_INPUT("--salad_input: unknown value '"
+                        << name << "'; valid: vggt_crop, original");
+}
+
+const char* SaladInputName(SaladInput input) {
+  return input == SaladInput::kVggtCrop ? "vggt_crop" : "original";
+}
+
+SaladDescriptorExtractor::SaladDescriptorExtractor(const SaladOptions& options,
+                                                   SaladInput input)
+    : predictor_(std::make_unique<SaladPredictor>(options)), input_(input) {}
 
 SaladDescriptorExtractor::~SaladDescriptorExtractor() = default;
 
@@ -30,7 +43,9 @@ DescriptorMatrix SaladDescriptorExtractor::Extract(
                                         << frame->image_name
                                         << ") has no decoded image");
     }
-    images.push_back(frame->image);
+    images.push_back(input_ == SaladInput::kVggtCrop
+                         ? PreprocessImageU8(frame->image)
+                         : frame->image);
   }
   const SaladDescriptors rows = predictor_->Describe(images);
   for (size_t i = 0; i < rows.size(); ++i) {

@@ -90,34 +90,42 @@ ResizedSize PreprocessResizedSize(int width,
   return size;
 }
 
-ImageBatch PreprocessImage(const ImageU8& image,
-                           const PreprocessOptions& options) {
+ImageU8 PreprocessImageU8(const ImageU8& image,
+                          const PreprocessOptions& options) {
   std::string why;
   if (!options.Check(&why)) VGGT_SLAM_THROW_INPUT("preprocessing: " << why);
   const ResizedSize size =
       PreprocessResizedSize(image.width, image.height, options);
-  const ImageU8 resized =
+  ImageU8 resized =
       ResizeBicubicPillow(ToRgbOnWhite(image), size.width, size.height);
   // Crop mode keeps the central target_size rows of a tall image.
-  int first_row = 0;
-  int rows = resized.height;
-  if (options.mode == PreprocessMode::kCrop && rows > options.target_size) {
-    first_row = (rows - options.target_size) / 2;
-    rows = options.target_size;
+  if (options.mode != PreprocessMode::kCrop ||
+      resized.height <= options.target_size) {
+    return resized;
   }
+  const int first_row = (resized.height - options.target_size) / 2;
+  const size_t row_bytes = static_cast<size_t>(resized.width) * 3;
+  ImageU8 cropped(resized.width, options.target_size, 3);
+  std::copy_n(resized.pixels.begin() + first_row * row_bytes,
+              cropped.pixels.size(),
+              cropped.pixels.begin());
+  return cropped;
+}
+
+ImageBatch PreprocessImage(const ImageU8& image,
+                           const PreprocessOptions& options) {
+  const ImageU8 rgb = PreprocessImageU8(image, options);
   ImageBatch out;
   out.num_images = 1;
-  out.height = rows;
-  out.width = resized.width;
+  out.height = rgb.height;
+  out.width = rgb.width;
   out.pixels.resize(out.FrameSize());
-  const size_t plane = static_cast<size_t>(rows) * resized.width;
-  for (int y = 0; y < rows; ++y) {
-    for (int x = 0; x < resized.width; ++x) {
-      for (int c = 0; c < 3; ++c) {
-        // torchvision's ToTensor: float32 division by 255.
-        out.pixels[c * plane + static_cast<size_t>(y) * resized.width + x] =
-            static_cast<float>(resized.at(x, y + first_row, c)) / 255.0f;
-      }
+  const size_t plane = static_cast<size_t>(rgb.height) * rgb.width;
+  for (size_t i = 0; i < plane; ++i) {
+    for (int c = 0; c < 3; ++c) {
+      // torchvision's ToTensor: float32 division by 255.
+      out.pixels[c * plane + i] =
+          static_cast<float>(rgb.pixels[i * 3 + c]) / 255.0f;
     }
   }
   if (options.mode == PreprocessMode::kPad) {

@@ -54,6 +54,30 @@ TEST(PreprocessTest, EverySingleImageIsBitExactInCropMode) {
   }
 }
 
+// The 8-bit crop (SALAD's input, METHOD.md §5) is the fixture's uint8 tensor
+// itself, in HWC order.
+TEST(PreprocessTest, EightBitCropIsTheFixturesUint8Image) {
+  static const auto io = SafetensorsFile::Open(
+      testing::SharedPath("fixtures/vggt/preprocess.io.safetensors"));
+  const char names[] = {'a', 'b', 'c', 'd', 'e'};
+  for (int i = 0; i < 5; ++i) {
+    const ImageU8 rgb = PreprocessImageU8(FixtureImage(i));
+    const TensorView& view =
+        io->Get(std::string("crop.single.") + names[i] + ".u8");
+    ASSERT_EQ(view.shape, (std::vector<int64_t>{1, 3, rgb.height, rgb.width}));
+    ASSERT_EQ(rgb.channels, 3);
+    const auto* expected = reinterpret_cast<const uint8_t*>(view.data);
+    const size_t plane = static_cast<size_t>(rgb.height) * rgb.width;
+    int64_t mismatches = 0;
+    for (size_t p = 0; p < plane; ++p) {
+      for (int c = 0; c < 3; ++c) {
+        mismatches += rgb.pixels[p * 3 + c] != expected[c * plane + p];
+      }
+    }
+    EXPECT_EQ(mismatches, 0) << kImages[i];
+  }
+}
+
 TEST(PreprocessTest, MixedShapesArePaddedWithWhiteInCropMode) {
   const ImageBatch batch =
       PreprocessImages({FixtureImage(0), FixtureImage(1), FixtureImage(2)});

@@ -138,6 +138,7 @@ json RunFingerprint(const ReconstructOptions& options,
           {"match_layer", options.match_layer},
           {"match_formula", MatchFormulaName(options.match_formula)},
           {"lc_rerank_topk", options.lc_rerank_topk},
+          {"salad_input", SaladInputName(options.salad_input)},
           {"camera_model", CameraModelName(options.camera_model)},
           {"intrinsics", options.intrinsics},
           {"predictor", predictor},
@@ -1065,7 +1066,8 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
     salad_options.model_config = options.retrieval_model_config;
     salad_options.device = options.vggt.device;
     salad_options.num_threads = options.vggt.num_threads;
-    salad = std::make_unique<SaladDescriptorExtractor>(salad_options);
+    salad = std::make_unique<SaladDescriptorExtractor>(salad_options,
+                                                       options.salad_input);
   }
   return RunReconstruction(options,
                            predictor,

@@ -96,6 +96,7 @@ TEST(ReconstructOptions, DefaultsWithFoldersAreValid) {
   EXPECT_EQ(options.match_layer, 21);  // 0-based; the paper's "layer 22"
   EXPECT_EQ(options.match_formula, MatchFormula::kReleased);
   EXPECT_EQ(options.lc_rerank_topk, 1);
+  EXPECT_EQ(options.salad_input, SaladInput::kVggtCrop);
   EXPECT_EQ(options.retrieval.max_loops, 1);
   EXPECT_EQ(options.retrieval.lc_threshold, 0.95);
   EXPECT_EQ(options.camera_model, CameraModel::kAuto);

@@ -12,11 +12,24 @@
 
 namespace vggt_slam {
 
+// Which picture of a keyframe SALAD describes.
+enum class SaladInput {
+  // The VGGT-preprocessed frame (nn/preprocess.h crop mode: 518 wide,
+  // centre-cropped to 518 rows), as the released VGGT-SLAM does (METHOD.md
+  // §5); portrait and odd-aspect images lose their top and bottom.
+  kVggtCrop,
+  kOriginal,  // the decoded image as stored
+};
+// "vggt_crop" | "original"; throws InputError naming --salad_input otherwise.
+SaladInput ParseSaladInput(const std::string& name);
+const char* SaladInputName(SaladInput input);
+
 class SaladDescriptorExtractor : public DescriptorExtractor {
  public:
   // Loads the network (SaladPredictor). Throws InputError for bad weights,
   // config or device.
-  explicit SaladDescriptorExtractor(const SaladOptions& options);
+  explicit SaladDescriptorExtractor(const SaladOptions& options,
+                                    SaladInput input = SaladInput::kVggtCrop);
   ~SaladDescriptorExtractor() override;
 
   // e.g. "SALAD salad-dinov2-b14, cpu, fp32".
@@ -27,6 +40,7 @@ class SaladDescriptorExtractor : public DescriptorExtractor {
 
  private:
   std::unique_ptr<SaladPredictor> predictor_;
+  SaladInput input_;
 };
 
 }  // namespace vggt_slam

@@ -49,6 +49,13 @@ struct ImageBatch {
   size_t FrameSize() const { return static_cast<size_t>(3) * height * width; }
 };
 
+// The reference loader's resized and (crop mode) centre-cropped RGB image,
+// before ToTensor and without pad mode's white padding: PreprocessImage's
+// pixels in crop mode are exactly these values / 255 (Pillow resizes in 8
+// bits). Throws InputError like PreprocessImage.
+ImageU8 PreprocessImageU8(const ImageU8& image,
+                          const PreprocessOptions& options = {});
+
 // One image before batching: (3, height, width) in [0, 1].
 ImageBatch PreprocessImage(const ImageU8& image,
                            const PreprocessOptions& options = {});

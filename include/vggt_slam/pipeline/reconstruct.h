@@ -17,6 +17,7 @@
 #include "vggt_slam/backend/submap_graph.h"
 #include "vggt_slam/frontend/keyframes.h"
 #include "vggt_slam/frontend/retrieval.h"
+#include "vggt_slam/frontend/salad_descriptor_extractor.h"
 #include "vggt_slam/frontend/submap_predictor.h"
 #include "vggt_slam/io/export.h"
 #include "vggt_slam/nn/match_score.h"
@@ -86,6 +87,8 @@ struct ReconstructOptions {
   std::filesystem::path retrieval_model_path;
   // SALAD config JSON; empty: the built-in salad-dinov2-b14.
   std::filesystem::path retrieval_model_config;
+  // --salad_input: SALAD describes the VGGT crop (released) or the original.
+  SaladInput salad_input = SaladInput::kVggtCrop;
   // The simulator (kSim; it also supplies ground-truth descriptors).
   SimPredictorOptions sim;
 
