@@ -9,6 +9,7 @@
 #include "vggt_flags.h"
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/nn/vggt.h"
+#include "vggt_slam/pipeline/match_plot.h"
 
 namespace vggt_slam::cli {
 
@@ -22,6 +23,8 @@ int RunMatchScore(int argc, char** argv) {
   std::string image2;
   int layer = kDefaultMatchLayer;
   std::string formula = "released";
+  std::string plot_path;
+  MatchPlotOptions plot;
   app->add_option("--image1", image1, "Query image (frame 0)")->required();
   app->add_option("--image2", image2, "Retrieved image (frame 1)")->required();
   app->add_option("--layer",
@@ -33,6 +36,14 @@ int RunMatchScore(int argc, char** argv) {
                   "released (the authors' code, default) or paper (the "
                   "paper's equation); METHOD.md section 5")
       ->check(CLI::IsMember({"released", "paper"}));
+  app->add_option("--plot_path",
+                  plot_path,
+                  "Also write a PNG: both frames, the per-token map of the "
+                  "score over the frame it belongs to, alpha and the decision");
+  app->add_option("--match_threshold",
+                  plot.match_threshold,
+                  "Threshold of the accept/reject decision in the plot")
+      ->check(CLI::NonNegativeNumber);
   if (int rc = Parse(*app, argc, argv); rc >= 0) return rc;
   return RunGuarded("match_score", [&] {
     const ImageBatch pair =
@@ -44,6 +55,12 @@ int RunMatchScore(int argc, char** argv) {
         predictor.Match(pair, layer, options);
     std::cout << "layer " << layer << "\n";
     std::cout << "formula " << MatchFormulaName(options.formula) << "\n";
+    if (!plot_path.empty()) {
+      plot.patch_size = predictor.config().patch_embed.patch_size;
+      WriteMatchPlot(
+          plot_path, pair, result.score, result.qk.patch_start, plot);
+      std::cout << "plot " << plot_path << "\n";
+    }
     std::cout.precision(17);
     std::cout << "alpha " << result.score.alpha << "\n";
     return kExitOk;

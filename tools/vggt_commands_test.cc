@@ -3,8 +3,8 @@
 // exactly what the library computes.
 #include <gtest/gtest.h>
 
-#include <cstring>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -182,16 +182,14 @@ TEST(MatchScoreCommandTest, PrintsTheLibraryAlphaLast) {
   // Defaults: block 21, the released formula.
   const auto defaults = RunCommand(command);
   ASSERT_EQ(defaults.exit_code, 0) << defaults.err;
-  EXPECT_NE(defaults.out.find("layer 21\n"), std::string::npos)
-      << defaults.out;
+  EXPECT_NE(defaults.out.find("layer 21\n"), std::string::npos) << defaults.out;
   EXPECT_NE(defaults.out.find("formula released\n"), std::string::npos);
   const VggtPredictor::MatchResult released = predictor.Match(pair, 21);
   EXPECT_FALSE(released.score.ratio.empty());  // the released formula's
   EXPECT_EQ(LastAlpha(defaults.out), released.score.alpha);
   EXPECT_GT(released.score.alpha, 0.0);
   // --layer and --match_formula paper.
-  const auto paper =
-      RunCommand(command + " --layer 22 --match_formula paper");
+  const auto paper = RunCommand(command + " --layer 22 --match_formula paper");
   ASSERT_EQ(paper.exit_code, 0) << paper.err;
   MatchScoreOptions options;
   options.formula = MatchFormula::kPaper;
@@ -200,6 +198,14 @@ TEST(MatchScoreCommandTest, PrintsTheLibraryAlphaLast) {
   EXPECT_EQ(LastAlpha(paper.out), expected.alpha);
   EXPECT_NE(expected.alpha, released.score.alpha);
   EXPECT_EQ(RunCommand(command + " --match_formula literal").exit_code, 2);
+  // --plot_path: a PNG of both frames side by side under a title band.
+  const fs::path plot = dir / "pair.png";
+  const auto plotted = RunCommand(command + " --plot_path " + plot.string());
+  ASSERT_EQ(plotted.exit_code, 0) << plotted.err;
+  EXPECT_EQ(LastAlpha(plotted.out), released.score.alpha);
+  const ImageU8 image = ReadImage(plot);
+  EXPECT_GT(image.width, 2 * pair.width);
+  EXPECT_GT(image.height, pair.height);
 }
 
 TEST(ModelInfoCommandTest, CountsParametersPerModule) {

@@ -10,6 +10,7 @@ vggt_slam_add_library(pipeline
     sim_predictor.cc
     reconstruct.cc
     report.cc
+    match_plot.cc
   PUBLIC_DEPS
     vggt_slam::backend
     vggt_slam::frontend
@@ -36,3 +37,5 @@ vggt_slam_add_test(pipeline_vggt_submap_predictor_test
   DEPS vggt_slam::pipeline LABELS parity)
 vggt_slam_add_test(pipeline_reconstruct_test SOURCES reconstruct_test.cc
   DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_match_plot_test SOURCES match_plot_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
