@@ -25,6 +25,8 @@ endfunction()
 vggt_slam_add_benchmark(export_benchmark SOURCES export_benchmark.cc DEPS vggt_slam::io)
 vggt_slam_add_benchmark(retrieval_benchmark SOURCES retrieval_benchmark.cc DEPS vggt_slam::frontend)
 vggt_slam_add_benchmark(evaluate_benchmark SOURCES evaluate_benchmark.cc DEPS vggt_slam::eval)
+vggt_slam_add_benchmark(loop_verification_benchmark SOURCES loop_verification_benchmark.cc
+  DEPS vggt_slam::pipeline)
 vggt_slam_add_benchmark(salad_benchmark SOURCES salad_benchmark.cc DEPS vggt_slam::nn torch)
 target_include_directories(salad_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
 # Not a Google Benchmark either: one growing graph per configuration.

@@ -31,6 +31,9 @@ int RunReconstruct(int argc, char** argv) {
   double lc_threshold = options.retrieval.lc_threshold;
   double match_threshold = options.match_threshold;
   int match_layer = options.match_layer;
+  std::string match_formula = MatchFormulaName(options.match_formula);
+  int lc_rerank_topk = options.lc_rerank_topk;
+  std::string salad_input = SaladInputName(options.salad_input);
   std::string alignment = "calib-scale";
   int max_image_count = 0;
   int image_stride = 1;
@@ -64,6 +67,11 @@ int RunReconstruct(int argc, char** argv) {
                   retrieval_model_config,
                   "SALAD config JSON (models/configs/salad-*.json) [default: "
                   "built-in salad-dinov2-b14]");
+  app->add_option("--salad_input",
+                  salad_input,
+                  "What SALAD describes: vggt_crop (the VGGT-preprocessed "
+                  "518-wide crop, as released) or original (the image)")
+      ->check(CLI::IsMember({"vggt_crop", "original"}));
   app->add_option("--submap_size",
                   submap_size,
                   "New keyframes per submap (+1 overlap frame)")
@@ -94,6 +102,16 @@ int RunReconstruct(int argc, char** argv) {
                   match_layer,
                   "Global-attention block of the match score (0-based)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--match_formula",
+                  match_formula,
+                  "Match score: released (the authors' code, which the 0.85 "
+                  "threshold was tuned on) or paper (the paper's equation)")
+      ->check(CLI::IsMember({"released", "paper"}));
+  app->add_option("--lc_rerank_topk",
+                  lc_rerank_topk,
+                  "Retrieval candidates scored with the match score per "
+                  "loop; the best one is kept (1: no re-ranking)")
+      ->check(CLI::PositiveNumber);
   app->add_option("--alignment",
                   alignment,
                   "Inter-submap alignment: calib-scale (VGGT-SLAM 2.0), sim3 "
@@ -168,6 +186,9 @@ int RunReconstruct(int argc, char** argv) {
     options.retrieval.lc_threshold = lc_threshold;
     options.match_threshold = match_threshold;
     options.match_layer = match_layer;
+    options.match_formula = ParseMatchFormula(match_formula);
+    options.lc_rerank_topk = lc_rerank_topk;
+    options.salad_input = ParseSaladInput(salad_input);
     options.camera_model = ParseCameraModel(camera_model);
     if (!intrinsics.empty()) options.intrinsics = ParseIntrinsics(intrinsics);
     ResolveExportFlags(export_flags, &options.exports);

@@ -15,6 +15,7 @@ vggt_slam_add_library(pipeline
     salad_descriptor_extractor.cc
     image_retrieval.cc
     simulate.cc
+    match_plot.cc
   PUBLIC_DEPS
     vggt_slam::backend
     vggt_slam::eval
@@ -41,6 +42,8 @@ vggt_slam_add_test(pipeline_vggt_submap_predictor_test
   SOURCES vggt_submap_predictor_test.cc
   DEPS vggt_slam::pipeline LABELS parity)
 vggt_slam_add_test(pipeline_reconstruct_test SOURCES reconstruct_test.cc
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_match_plot_test SOURCES match_plot_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
 vggt_slam_add_test(pipeline_image_retrieval_test SOURCES image_retrieval_test.cc
   DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)

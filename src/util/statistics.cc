@@ -49,4 +49,19 @@ double PercentileInPlace(std::vector<double>* values, double percent) {
   return Percentile(values, percent);
 }
 
+double MeanAtOrAbovePercentile(const std::vector<double>& values,
+                               double percent) {
+  std::vector<double> reordered = values;
+  const double cut = Percentile(&reordered, percent);
+  double sum = 0.0;
+  size_t count = 0;
+  for (const double value : values) {
+    if (value >= cut) {
+      sum += value;
+      ++count;
+    }
+  }
+  return sum / static_cast<double>(count);
+}
+
 }  // namespace vggt_slam

@@ -20,4 +20,10 @@ double Median(std::vector<double> values);
 double PercentileInPlace(std::vector<float>* values, double percent);
 double PercentileInPlace(std::vector<double>* values, double percent);
 
+// The mean of the values >= numpy.percentile(values, percent): every value
+// tied at the cut is kept, so more than (100 - percent) % can enter the mean
+// (the released match score's rule). Throws InternalError as above.
+double MeanAtOrAbovePercentile(const std::vector<double>& values,
+                               double percent);
+
 }  // namespace vggt_slam
