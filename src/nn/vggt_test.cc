@@ -186,10 +186,12 @@ double MaxRelDiff(const std::vector<float>& a, const std::vector<float>& b) {
   return worst;
 }
 
-// bf16 against the float32 reference, in both head precisions. The bounds
-// are about twice the errors measured on this fixture (see the printed
-// values): pose_enc 0.012 / 0.012, depth relative 0.031 / 0.047 with heads
-// in fp32 / bf16.
+// bf16 against the float32 reference, in both head precisions. Each bound
+// is about twice the error measured on this fixture (the test prints it):
+//   libtorch 2.11 (fused attention): pose_enc 0.0067 / 0.0075, depth
+//     relative 0.010 / 0.031 with the heads in fp32 / bf16;
+//   libtorch 1.13 (explicit attention, scores kept in bf16; its heads stay
+//     fp32 either way): pose_enc 0.015, depth relative 0.078.
 struct Bf16Case {
   HeadPrecision heads;
   double pose_bound;
@@ -216,11 +218,15 @@ TEST_P(Bf16Test, StaysCloseToFloat32) {
   EXPECT_LT(depth, GetParam().depth_rel_bound);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Heads,
-    Bf16Test,
-    ::testing::Values(Bf16Case{HeadPrecision::kFp32, 0.025, 0.06},
-                      Bf16Case{HeadPrecision::kCompute, 0.025, 0.1}));
+constexpr bool kFused = TORCH_VERSION_MAJOR >= 2;
+INSTANTIATE_TEST_SUITE_P(Heads,
+                         Bf16Test,
+                         ::testing::Values(Bf16Case{HeadPrecision::kFp32,
+                                                    kFused ? 0.015 : 0.03,
+                                                    kFused ? 0.02 : 0.15},
+                                           Bf16Case{HeadPrecision::kCompute,
+                                                    kFused ? 0.015 : 0.03,
+                                                    kFused ? 0.06 : 0.15}));
 
 TEST(VggtPredictorTest, HeadPrecisionResolves) {
   VggtOptions options = TinyOptions();
