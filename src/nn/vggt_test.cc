@@ -226,7 +226,11 @@ INSTANTIATE_TEST_SUITE_P(Heads,
                                                     kFused ? 0.02 : 0.15},
                                            Bf16Case{HeadPrecision::kCompute,
                                                     kFused ? 0.015 : 0.03,
-                                                    kFused ? 0.06 : 0.15}));
+                                                    kFused ? 0.06 : 0.15}),
+                         [](const ::testing::TestParamInfo<Bf16Case>& info) {
+                           return std::string(
+                               HeadPrecisionName(info.param.heads));
+                         });
 
 TEST(VggtPredictorTest, HeadPrecisionResolves) {
   VggtOptions options = TinyOptions();
