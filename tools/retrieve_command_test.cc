@@ -110,15 +110,26 @@ TEST(RetrieveCommandTest, ErrorsAreOneLineWithExitCodes) {
   EXPECT_EQ(
       RunCommand(CliPath().string() + " retrieve --image_path x").exit_code, 2);
   // Weights that do not fit the (default, released) config: failure.
-  const auto result =
-      RunCommand(CliPath().string() + " retrieve --retrieval_model_path " +
-                 SharedPath("fixtures/salad/salad_vpr_tiny.pt").string() +
-                 " --image_path " + SharedPath("fixtures/salad").string());
+  const std::string released =
+      CliPath().string() + " retrieve --retrieval_model_path " +
+      SharedPath("fixtures/salad/salad_vpr_tiny.pt").string() +
+      " --image_path " + SharedPath("fixtures/salad").string();
+  const auto result = RunCommand(released + " --device cpu");
   EXPECT_EQ(result.exit_code, 1);
   EXPECT_NE(result.err.find("salad-dinov2-b14"), std::string::npos)
       << result.err;
   EXPECT_EQ(std::count(result.err.begin(), result.err.end(), '\n'), 1)
       << result.err;
+  // --device cuda on a machine without a GPU: refused in one line.
+  if (RunCommand("nvidia-smi -L").exit_code != 0) {
+    std::string command = Command("salad_vpr_tiny.pt", "");
+    command.replace(command.find("--device cpu"), 12, "--device cuda");
+    const auto cuda = RunCommand(command);
+    EXPECT_EQ(cuda.exit_code, 1);
+    EXPECT_NE(cuda.err.find("--device cuda: "), std::string::npos) << cuda.err;
+    EXPECT_EQ(std::count(cuda.err.begin(), cuda.err.end(), '\n'), 1)
+        << cuda.err;
+  }
 }
 
 }  // namespace
