@@ -33,6 +33,7 @@ int RunReconstruct(int argc, char** argv) {
   int match_layer = options.match_layer;
   std::string match_formula = MatchFormulaName(options.match_formula);
   int lc_rerank_topk = options.lc_rerank_topk;
+  int export_loop_plots = 0;
   std::string salad_input = SaladInputName(options.salad_input);
   std::string alignment = "calib-scale";
   int max_image_count = 0;
@@ -67,6 +68,11 @@ int RunReconstruct(int argc, char** argv) {
                   retrieval_model_config,
                   "SALAD config JSON (models/configs/salad-*.json) [default: "
                   "built-in salad-dinov2-b14]");
+  app->add_option("--export_loop_plots",
+                  export_loop_plots,
+                  "Write a match plot of every loop candidate under "
+                  "OUT/loops/ (VGGT only): 0 or 1")
+      ->check(CLI::Range(0, 1));
   app->add_option("--salad_input",
                   salad_input,
                   "What SALAD describes: vggt_crop (the VGGT-preprocessed "
@@ -188,6 +194,7 @@ int RunReconstruct(int argc, char** argv) {
     options.match_layer = match_layer;
     options.match_formula = ParseMatchFormula(match_formula);
     options.lc_rerank_topk = lc_rerank_topk;
+    options.export_loop_plots = export_loop_plots != 0;
     options.salad_input = ParseSaladInput(salad_input);
     options.camera_model = ParseCameraModel(camera_model);
     if (!intrinsics.empty()) options.intrinsics = ParseIntrinsics(intrinsics);

@@ -194,7 +194,8 @@ TEST(ReconstructCommandTest, TinyVggtMatchFormulaAndRerankingOptions) {
   const fs::path paper = testing::MakeTempDir("reconstruct_paper_out");
   const testing::CommandResult run =
       Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
-          Quoted(paper) + common + " --match_formula paper --lc_rerank_topk 2");
+          Quoted(paper) + common +
+          " --match_formula paper --lc_rerank_topk 2 --export_loop_plots 1");
   ASSERT_EQ(run.exit_code, 0) << run.err;
   const json report = ReadJson(paper / "report.json");
   EXPECT_EQ(report["options"]["match_formula"], "paper");
@@ -235,6 +236,23 @@ TEST(ReconstructCommandTest, TinyVggtMatchFormulaAndRerankingOptions) {
     ++compared;
   }
   EXPECT_GE(compared, 1);
+  // --export_loop_plots 1: one PNG per scored candidate, named by keyframes.
+  int plots = 0;
+  for (const json& loop : report["loops"]) {
+    char name[64];
+    std::snprintf(name,
+                  sizeof(name),
+                  "kf%06d_kf%06d.png",
+                  loop["query_keyframe"].get<int>(),
+                  loop["retrieved_keyframe"].get<int>());
+    EXPECT_TRUE(fs::is_regular_file(paper / "loops" / name)) << name;
+    ++plots;
+  }
+  EXPECT_EQ(
+      static_cast<int>(std::distance(fs::directory_iterator(paper / "loops"),
+                                     fs::directory_iterator())),
+      plots);
+  EXPECT_FALSE(fs::exists(released / "loops"));
 }
 
 // Ground truth of the 7-Scenes frames, by frame number (= timestamp).

@@ -1059,6 +1059,10 @@ ReconstructResult Reconstruct(const ReconstructOptions& options) {
   MatchScoreOptions match;
   match.formula = options.match_formula;
   VggtSubmapPredictor predictor(options.vggt, options.match_layer, match);
+  if (options.export_loop_plots) {
+    predictor.EnableLoopPlots(options.output_path / "loops",
+                              options.match_threshold);
+  }
   std::unique_ptr<SaladDescriptorExtractor> salad;
   if (!options.retrieval_model_path.empty()) {
     SaladOptions salad_options;

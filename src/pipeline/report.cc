@@ -51,6 +51,7 @@ json OptionsJson(const ReconstructOptions& options) {
       {"match_layer", options.match_layer},
       {"match_formula", MatchFormulaName(options.match_formula)},
       {"lc_rerank_topk", options.lc_rerank_topk},
+      {"export_loop_plots", options.export_loop_plots},
       {"salad_input", SaladInputName(options.salad_input)},
       {"camera_model", CameraModelName(options.camera_model)},
       {"intrinsics",

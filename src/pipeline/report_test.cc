@@ -32,6 +32,7 @@ ReconstructOptions SimOptions() {
   options.match_formula = MatchFormula::kPaper;
   options.lc_rerank_topk = 3;
   options.salad_input = SaladInput::kOriginal;
+  options.export_loop_plots = true;
   options.camera_model = CameraModel::kKnown;
   options.intrinsics = {585.0, 586.0, 320.5, 240.25};
   options.exports.output_type = ColmapFormat::kText;
@@ -139,6 +140,7 @@ TEST(Report, HoldsTheConfigurationActuallyUsed) {
   EXPECT_EQ(o.at("match_formula"), "paper");
   EXPECT_EQ(o.at("lc_rerank_topk"), 3);
   EXPECT_EQ(o.at("salad_input"), "original");
+  EXPECT_EQ(o.at("export_loop_plots"), true);
   EXPECT_EQ(o.at("camera_model"), "known");
   EXPECT_EQ(o.at("intrinsics"), json({585.0, 586.0, 320.5, 240.25}));
   EXPECT_EQ(o.at("output_type"), "TXT");

@@ -2,8 +2,10 @@
 
 #include <Eigen/SVD>
 #include <algorithm>
+#include <cstdio>
 #include <sstream>
 
+#include "vggt_slam/pipeline/match_plot.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/timer.h"
 
@@ -138,6 +140,12 @@ VggtSubmapPredictor::VggtSubmapPredictor(const VggtOptions& options,
 
 VggtSubmapPredictor::~VggtSubmapPredictor() = default;
 
+void VggtSubmapPredictor::EnableLoopPlots(const std::filesystem::path& folder,
+                                          double match_threshold) {
+  loop_plot_folder_ = folder;
+  plot_threshold_ = match_threshold;
+}
+
 std::string VggtSubmapPredictor::Describe() const {
   std::ostringstream text;
   text << predictor_->config().name << " ("
@@ -197,6 +205,31 @@ LoopPairPrediction VggtSubmapPredictor::PredictLoopPair(
   LoopPairPrediction pair;
   pair.submap = ToSubmap(out.prediction, padded, frames, submap_index, true);
   pair.alpha = out.match.score.alpha;
+  if (!loop_plot_folder_.empty()) {
+    char name[64];
+    std::snprintf(name,
+                  sizeof(name),
+                  "kf%06d_kf%06d.png",
+                  query.keyframe_index,
+                  retrieved.keyframe_index);
+    // Created at the first plot, so that the output folder stays empty until
+    // the pipeline has checked it.
+    std::error_code error;
+    std::filesystem::create_directories(loop_plot_folder_, error);
+    if (error) {
+      VGGT_SLAM_THROW_INPUT("cannot create the loop plot folder "
+                            << loop_plot_folder_.string() << ": "
+                            << error.message());
+    }
+    MatchPlotOptions plot;
+    plot.patch_size = predictor_->config().patch_embed.patch_size;
+    plot.match_threshold = plot_threshold_;
+    WriteMatchPlot(loop_plot_folder_ / name,
+                   padded.batch,
+                   out.match.score,
+                   out.match.qk.patch_start,
+                   plot);
+  }
   if (timing != nullptr) timing->preprocess_s += timer.ElapsedSeconds();
   return pair;
 }

@@ -72,6 +72,9 @@ struct ReconstructOptions {
   // --lc_rerank_topk: retrieval candidates scored with alpha per accepted
   // loop; the best-scoring one is kept (1: every candidate on its own).
   int lc_rerank_topk = 1;
+  // --export_loop_plots: one match plot per loop candidate under
+  // OUT/loops/ (kVggt only; match_plot.h).
+  bool export_loop_plots = false;
   // --camera_model and --intrinsics (fx, fy, cx, cy in original pixels).
   CameraModel camera_model = CameraModel::kAuto;
   std::array<double, 4> intrinsics = {0.0, 0.0, 0.0, 0.0};

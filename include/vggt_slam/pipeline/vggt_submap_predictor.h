@@ -11,6 +11,7 @@
 // pipeline repairs odd values (reconstruct.h RepairPrediction).
 #pragma once
 
+#include <filesystem>
 #include <memory>
 #include <string>
 #include <vector>
@@ -30,6 +31,14 @@ class VggtSubmapPredictor : public SubmapPredictor {
                                const MatchScoreOptions& match = {});
   ~VggtSubmapPredictor() override;
 
+  // From now on PredictLoopPair also writes the pair's match plot
+  // (match_plot.h, decision at `match_threshold`) to
+  // folder/kf<query>_kf<retrieved>.png, keyframe indices zero-padded to 6
+  // digits. The folder is created at the first plot (PredictLoopPair throws
+  // InputError when it cannot be).
+  void EnableLoopPlots(const std::filesystem::path& folder,
+                       double match_threshold);
+
   std::string Describe() const override;
   SubmapPrediction PredictSubmap(
       const std::vector<const KeyframeImage*>& frames,
@@ -48,6 +57,8 @@ class VggtSubmapPredictor : public SubmapPredictor {
   std::unique_ptr<VggtPredictor> predictor_;
   int match_layer_;
   MatchScoreOptions match_;
+  std::filesystem::path loop_plot_folder_;  // empty: no plots
+  double plot_threshold_ = 0.85;
 };
 
 }  // namespace vggt_slam
