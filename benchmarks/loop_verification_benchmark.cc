@@ -18,6 +18,7 @@
 
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/pipeline/vggt_submap_predictor.h"
+#include "vggt_slam/util/statistics.h"
 #include "vggt_slam/util/timer.h"
 
 namespace vggt_slam {
@@ -27,11 +28,6 @@ double CpuSeconds() {
   timespec t{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-double Median(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  return values[values.size() / 2];
 }
 
 void Measure(const char* name, int repeats, const std::function<void()>& run) {

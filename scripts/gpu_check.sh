@@ -57,7 +57,8 @@ nvidia-smi --query-gpu=name,memory.total,driver_version --format=csv,noheader ||
 nproc
 python3 -c 'import torch; print("torch", torch.__version__, "cuda", torch.version.cuda, "available", torch.cuda.is_available())'
 [[ -d $deps/googletest ]] || { echo "gpu_check: build-gpu-deps/ is missing; run 'scripts/gpu_check.sh prepare' here and carry it"; exit 1; }
-torch_root=$(python3 -c 'import os, torch; print(os.path.dirname(torch.__file__))')
+torch_root=$(python3 -c 'import os, torch; print(os.path.dirname(torch.__file__))') ||
+  { echo "gpu_check: python3 has no torch"; exit 1; }
 nvcc=$(command -v nvcc || echo /usr/local/cuda/bin/nvcc)
 generator=()
 command -v ninja >/dev/null && generator=(-G Ninja)

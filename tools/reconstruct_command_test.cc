@@ -754,5 +754,19 @@ TEST(ReconstructCommandTest, WeightsOfAnotherModelAreAnError) {
       weights.string());
 }
 
+TEST(ReconstructCommandTest, DeviceCudaWithoutAGpuIsAnError) {
+  if (testing::RunCommand("nvidia-smi -L").exit_code == 0) {
+    GTEST_SKIP() << "this machine has a GPU";
+  }
+  const fs::path images = ColourFolder("reconstruct_cuda", 0, 20, 10);
+  std::string weights = WithWeights(
+      testing::SharedPath("fixtures/vggt/vggt_tiny.weights.safetensors"));
+  weights.replace(weights.find("--device cpu"), 12, "--device cuda");
+  ExpectOneLineError(Cli("reconstruct --quiet --image_path " + Quoted(images) +
+                         " --output_path " + Quoted(images / "out") + weights),
+                     "--device cuda: ");
+  EXPECT_FALSE(fs::exists(images / "out" / "report.json"));
+}
+
 }  // namespace
 }  // namespace vggt_slam

@@ -11,11 +11,12 @@
 #include <sstream>
 
 #include "vggt_slam/backend/reconstruction.h"
-#include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/io/network_grid.h"
+#include "vggt_slam/nn/precision.h"
 #include "vggt_slam/nn/preprocess.h"
 #include "vggt_slam/pipeline/report.h"
+#include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/pipeline/submap_assembler.h"
 #include "vggt_slam/pipeline/vggt_submap_predictor.h"
 #include "vggt_slam/util/error.h"
@@ -308,6 +309,7 @@ ReconstructResult Pipeline::Run() {
     result_.cache_bytes += submap.cache_bytes;
   }
   result_.peak_rss_bytes = PeakRssBytes();
+  result_.peak_cuda_bytes = PeakCudaMemoryBytes();
   result_.timings.total_s = total.ElapsedSeconds();
   WriteReconstructReport(
       options_.output_path / "report.json", options_, result_);

@@ -116,6 +116,7 @@ ReconstructResult HandResult() {
   t.export_s = 4.0;
   t.total_s = 44.0;  // the stages above plus 1 s of untimed work
   result.peak_rss_bytes = size_t{3} << 30;
+  result.peak_cuda_bytes = size_t{5} << 30;
   result.cache_bytes = 123456789;
   return result;
 }
@@ -199,6 +200,7 @@ TEST(Report, CountsAndMemory) {
   EXPECT_EQ(report.at("predictor"), "simulator (test)");
   EXPECT_EQ(report.at("retrieval"), "ground truth");
   EXPECT_EQ(report.at("memory").at("peak_rss_bytes"), size_t{3} << 30);
+  EXPECT_EQ(report.at("memory").at("peak_cuda_bytes"), size_t{5} << 30);
   EXPECT_EQ(report.at("memory").at("cache_bytes"), 123456789);
   EXPECT_EQ(report.at("outputs").at("sparse"), "/tmp/out/sparse/0");
   EXPECT_EQ(report.at("outputs").at("images"), 20);

@@ -17,13 +17,13 @@
 #include "vggt_slam/backend/submap_graph.h"
 #include "vggt_slam/frontend/keyframes.h"
 #include "vggt_slam/frontend/retrieval.h"
-#include "vggt_slam/frontend/salad_descriptor_extractor.h"
 #include "vggt_slam/frontend/submap_predictor.h"
 #include "vggt_slam/io/export.h"
 #include "vggt_slam/nn/match_score.h"
 #include "vggt_slam/nn/vggt.h"
 #include "vggt_slam/pipeline/cache.h"
 #include "vggt_slam/pipeline/image_input.h"
+#include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/pipeline/sim_predictor.h"
 
 namespace vggt_slam {
@@ -152,7 +152,9 @@ struct ReconstructResult {
   ExportSummary exports;
   StageTimings timings;
   size_t peak_rss_bytes = 0;  // VmHWM at the end
-  size_t cache_bytes = 0;     // all cache files
+  // The CUDA allocator's peak over the run; 0 on the CPU.
+  size_t peak_cuda_bytes = 0;
+  size_t cache_bytes = 0;  // all cache files
 };
 
 // Cleans a prediction in place so that nothing non-finite or degenerate
