@@ -27,12 +27,11 @@ prepare() {
   cp -r /usr/src/googletest "$deps/googletest"
   cp -r /usr/include/nlohmann "$deps/json/include/"
   cp -r /usr/share/cmake/nlohmann_json "$deps/json/share/cmake/"
-  # The fixtures the nn-only tests read; the preprocessing ones need io
-  # (not built there) and the .pt/.ckpt files need libzip (absent there).
+  # The fixtures the nn-only tests read, less the preprocessing ones (their
+  # tests need io, which is not built there).
   cp -r ../shared/fixtures/vggt ../shared/fixtures/salad "$deps/shared/fixtures/"
   chmod -R u+w "$deps/shared"
-  rm -rf "$deps"/shared/fixtures/vggt/preprocess* "$deps"/shared/fixtures/salad/*.pt \
-    "$deps"/shared/fixtures/salad/*.ckpt
+  rm -rf "$deps"/shared/fixtures/vggt/preprocess*
   if [[ -d build-gpu-deps.official ]]; then
     cp -r build-gpu-deps.official "$deps/vggt-official"
   fi
