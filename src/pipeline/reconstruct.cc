@@ -1017,13 +1017,7 @@ Eigen::Matrix3d KnownIntrinsicsOnGrid(const std::array<double, 4>& intrinsics,
                                       int grid_height) {
   const NetworkGridMapping mapping = ComputeNetworkGridMapping(
       original_width, original_height, grid_width, grid_height, "--intrinsics");
-  // Inverse of GridToOriginal: u = x s_x - 1/2, v = y s_y - 1/2 - crop.
-  Eigen::Matrix3d k = Eigen::Matrix3d::Identity();
-  k(0, 0) = intrinsics[0] * mapping.scale_x;
-  k(1, 1) = intrinsics[1] * mapping.scale_y;
-  k(0, 2) = intrinsics[2] * mapping.scale_x - 0.5;
-  k(1, 2) = intrinsics[3] * mapping.scale_y - 0.5 - mapping.crop_top_px;
-  return k;
+  return IntrinsicsOnGrid(mapping, intrinsics);
 }
 
 ReconstructResult RunReconstruction(const ReconstructOptions& options,
