@@ -116,7 +116,9 @@ echo "setup: built into $build_dir/ (CLI: $build_dir/tools/vggt-slam)"
 # --- the libtorch 1.13 fallback: nn and its parity tests -----------------------
 torch113_dir=${VGGT_SLAM_TORCH113_BUILD_DIR-build-torch113}
 if [[ -n $torch113_dir && $torch_mode == wheel ]]; then
-  cmake -S . -B "$torch113_dir" -DCMAKE_BUILD_TYPE=Release -DVGGT_SLAM_NN_ONLY=ON
+  # Tests only: the benchmarks are for the primary build (CI time).
+  cmake -S . -B "$torch113_dir" -DCMAKE_BUILD_TYPE=Release -DVGGT_SLAM_NN_ONLY=ON \
+    -DVGGT_SLAM_BUILD_BENCHMARKS=OFF
   cmake --build "$torch113_dir" -j "$jobs"
   echo "setup: built nn against libtorch 1.13 into $torch113_dir/"
 fi
