@@ -754,18 +754,24 @@ TEST(ReconstructCommandTest, WeightsOfAnotherModelAreAnError) {
       weights.string());
 }
 
-TEST(ReconstructCommandTest, DeviceCudaWithoutAGpuIsAnError) {
-  if (testing::RunCommand("nvidia-smi -L").exit_code == 0) {
-    GTEST_SKIP() << "this machine has a GPU";
-  }
+// Without a GPU (CI) --device cuda is a one-line error before any output;
+// with one it runs.
+TEST(ReconstructCommandTest, DeviceCudaRunsOnAGpuOrIsAnError) {
+  const bool gpu = testing::RunCommand("nvidia-smi -L").exit_code == 0;
   const fs::path images = ColourFolder("reconstruct_cuda", 0, 20, 10);
   std::string weights = WithWeights(
       testing::SharedPath("fixtures/vggt/vggt_tiny.weights.safetensors"));
   weights.replace(weights.find("--device cpu"), 12, "--device cuda");
-  ExpectOneLineError(Cli("reconstruct --quiet --image_path " + Quoted(images) +
-                         " --output_path " + Quoted(images / "out") + weights),
-                     "--device cuda: ");
-  EXPECT_FALSE(fs::exists(images / "out" / "report.json"));
+  const testing::CommandResult result =
+      Cli("reconstruct --quiet --image_path " + Quoted(images) +
+          " --output_path " + Quoted(images / "out") + weights);
+  if (gpu) {
+    EXPECT_EQ(result.exit_code, 0) << result.err;
+    EXPECT_TRUE(fs::exists(images / "out" / "report.json"));
+  } else {
+    ExpectOneLineError(result, "--device cuda: ");
+    EXPECT_FALSE(fs::exists(images / "out" / "report.json"));
+  }
 }
 
 }  // namespace

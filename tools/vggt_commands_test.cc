@@ -162,8 +162,10 @@ TEST(InferCommandTest, UsageErrorsExitTwo) {
 
 bool MachineHasAGpu() { return RunCommand("nvidia-smi -L").exit_code == 0; }
 
-TEST(InferCommandTest, DeviceCudaWithoutAGpuFailsInOneLineAndAutoSaysCpu) {
-  if (MachineHasAGpu()) GTEST_SKIP() << "this machine has a GPU";
+// Without a GPU (CI): cuda fails in one line and auto says it took the CPU;
+// with one, both run.
+TEST(InferCommandTest, DeviceCudaAndAutoFollowTheMachine) {
+  const bool gpu = MachineHasAGpu();
   const fs::path dir = testing::MakeTempDir("infer_device");
   WriteNetworkSizedPngs(dir, 2);
   const std::string base = CliPath().string() + " infer --model_path " +
@@ -171,14 +173,20 @@ TEST(InferCommandTest, DeviceCudaWithoutAGpuFailsInOneLineAndAutoSaysCpu) {
                            kConfig.string() + " --image_path " + dir.string() +
                            " --output_path " + (dir / "p.safetensors").string();
   const auto cuda = RunCommand(base + " --device cuda");
-  EXPECT_EQ(cuda.exit_code, 1);
-  EXPECT_EQ(std::count(cuda.err.begin(), cuda.err.end(), '\n'), 1) << cuda.err;
-  EXPECT_NE(cuda.err.find("--device cuda: "), std::string::npos) << cuda.err;
-  EXPECT_FALSE(fs::exists(dir / "p.safetensors"));
+  if (gpu) {
+    EXPECT_EQ(cuda.exit_code, 0) << cuda.err;
+  } else {
+    EXPECT_EQ(cuda.exit_code, 1);
+    EXPECT_EQ(std::count(cuda.err.begin(), cuda.err.end(), '\n'), 1)
+        << cuda.err;
+    EXPECT_NE(cuda.err.find("--device cuda: "), std::string::npos) << cuda.err;
+    EXPECT_FALSE(fs::exists(dir / "p.safetensors"));
+  }
   const auto automatic = RunCommand(base + " --device auto");
   ASSERT_EQ(automatic.exit_code, 0) << automatic.err;
-  EXPECT_NE((automatic.out + automatic.err).find("running on the CPU"),
-            std::string::npos)
+  EXPECT_EQ((automatic.out + automatic.err).find("running on the CPU") !=
+                std::string::npos,
+            !gpu)
       << automatic.out << automatic.err;
   EXPECT_TRUE(fs::exists(dir / "p.safetensors"));
 }

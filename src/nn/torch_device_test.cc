@@ -15,8 +15,13 @@ TEST(TorchDeviceTest, DescriptionNamesTheLibtorchVersion) {
   EXPECT_NE(description.find(TORCH_VERSION), std::string::npos) << description;
 }
 
-TEST(TorchDeviceTest, CudaIsRefusedInOneLineWithoutAGpu) {
-  if (at::hasCUDA()) GTEST_SKIP() << "a CUDA device is visible";
+// Both branches assert: the CPU-only one here and in CI, the CUDA one on a
+// GPU machine (scripts/gpu_check.sh).
+TEST(TorchDeviceTest, CudaIsTheGpuOrRefusedInOneLine) {
+  if (at::hasCUDA()) {
+    EXPECT_EQ(ResolveDevice(ComputeDevice::kCuda), ComputeDevice::kCuda);
+    return;
+  }
   try {
     ResolveDevice(ComputeDevice::kCuda);
     FAIL() << "--device cuda was accepted without a GPU";
@@ -28,16 +33,18 @@ TEST(TorchDeviceTest, CudaIsRefusedInOneLineWithoutAGpu) {
   }
 }
 
-TEST(TorchDeviceTest, AutoPicksTheCpuWithoutAGpu) {
-  if (at::hasCUDA()) GTEST_SKIP() << "a CUDA device is visible";
-  EXPECT_EQ(ResolveDevice(ComputeDevice::kAuto), ComputeDevice::kCpu);
-  EXPECT_EQ(PeakCudaMemoryBytes(), 0u);
+TEST(TorchDeviceTest, AutoFollowsWhatLibtorchSees) {
+  EXPECT_EQ(ResolveDevice(ComputeDevice::kAuto),
+            at::hasCUDA() ? ComputeDevice::kCuda : ComputeDevice::kCpu);
 }
 
-TEST(TorchDeviceTest, AutoPicksCudaAndCountsItsMemory) {
-  if (!at::hasCUDA()) GTEST_SKIP() << "no CUDA device";
-  EXPECT_EQ(ResolveDevice(ComputeDevice::kAuto), ComputeDevice::kCuda);
+TEST(TorchDeviceTest, PeakCudaMemoryCountsAllocationsOrIsZero) {
   ResetPeakCudaMemory();
+  SynchronizeCuda();
+  if (!at::hasCUDA()) {
+    EXPECT_EQ(PeakCudaMemoryBytes(), 0u);
+    return;
+  }
   const int64_t bytes = int64_t{64} << 20;
   {
     const at::Tensor block = at::empty(
