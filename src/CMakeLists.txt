@@ -1,5 +1,5 @@
-# Modules, dependencies pointing down:
-# util -> geometry -> io -> nn -> frontend -> backend -> pipeline, with eval and sim beside backend.
+# Modules, dependencies pointing down; the layers and the diagram are in
+# docs/architecture.md.
 
 # libFuzzer targets: every library below is instrumented for coverage; ASan and
 # UBSan come from VGGT_SLAM_SANITIZE. Configure with

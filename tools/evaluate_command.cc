@@ -93,7 +93,7 @@ int RunEvaluate(int argc, char** argv) {
     if (!groundtruth_format.empty()) {
       options.groundtruth_format = ParseTrajectoryFormat(groundtruth_format);
     }
-    options.alignment = ParseAlignmentMethod(alignment);
+    options.alignment = ParseTrajectoryAlignment(alignment);
     options.association = ParseAssociationMethod(association);
     options.max_time_diff_s = max_time_diff_s;
     options.time_offset_s = time_offset_s;

@@ -1,34 +1,21 @@
-// The export flags shared by `reconstruct` and `simulate` (docs/cli.md,
-// "Export options"), so that both write the same layout from the same
-// options:
-//
-//   ExportOptions export_options;
-//   ExportFlags export_flags;
-//   AddExportFlags(*app, &export_options, &export_flags);
-//   ... cli::Parse ...
-//   ResolveExportFlags(export_flags, &export_options);  // inside RunGuarded
+// The export flags of `reconstruct` (docs/cli.md, "Export options"), bound to
+// the fields of ExportOptions.
 #pragma once
 
 #include <CLI/CLI.hpp>
-#include <string>
 
+#include "cli.h"
 #include "vggt_slam/io/export.h"
 #include "vggt_slam/io/trajectory.h"
-#include "vggt_slam/util/error.h"
 
 namespace vggt_slam::cli {
 
-// The flags whose values are names rather than the option's own type.
-struct ExportFlags {
-  std::string output_type = "BIN";
-  std::string trajectory_format = "tum";
-};
-
-inline void AddExportFlags(CLI::App& app,
-                           ExportOptions* options,
-                           ExportFlags* flags) {
-  app.add_option("--output_type",
-                 flags->output_type,
+inline void AddExportFlags(CLI::App& app, ExportOptions* options) {
+  AddNamedOption(app,
+                 "--output_type",
+                 &options->output_type,
+                 ParseColmapFormat,
+                 ColmapFormatName,
                  "COLMAP model format of OUTPUT/sparse/0: BIN or TXT");
   app.add_option("--export_mvs",
                  options->export_mvs,
@@ -43,22 +30,16 @@ inline void AddExportFlags(CLI::App& app,
   app.add_option("--single_camera",
                  options->single_camera,
                  "one shared PINHOLE camera for all images (0/1)");
-  app.add_option("--trajectory_format",
-                 flags->trajectory_format,
+  AddNamedOption(app,
+                 "--trajectory_format",
+                 &options->trajectory_format,
+                 ParseTrajectoryFormat,
+                 TrajectoryFormatName,
                  "trajectory file: tum (trajectory_tum.txt) or kitti "
                  "(trajectory_kitti.txt)");
   app.add_option("--overwrite",
                  options->overwrite,
                  "replace the outputs in a non-empty output folder (0/1)");
-}
-
-// Throws InputError naming the flag for a bad value.
-inline void ResolveExportFlags(const ExportFlags& flags,
-                               ExportOptions* options) {
-  options->output_type = ParseColmapFormat(flags.output_type);
-  options->trajectory_format = ParseTrajectoryFormat(flags.trajectory_format);
-  std::string why;
-  if (!options->Check(&why)) VGGT_SLAM_THROW_INPUT(why);
 }
 
 }  // namespace vggt_slam::cli

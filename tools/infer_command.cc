@@ -17,14 +17,13 @@ int RunInfer(int argc, char** argv) {
   auto app = MakeApp("infer",
                      "Run VGGT on images as one submap; write poses, "
                      "intrinsics, depth (and points) as safetensors");
-  ModelFlags model;
-  model.Add(*app);
+  VggtOptions options;
+  AddModelFlags(*app, &options);
   std::string image_path;
   std::string image_list;
   std::string output_path;
   std::string heads = "depth";
   std::string preprocess = "crop";
-  int frames_per_chunk = 8;
   auto* path_option = app->add_option(
       "--image_path", image_path, "Folder of images (sorted by name)");
   auto* list_option = app->add_option(
@@ -45,7 +44,7 @@ int RunInfer(int argc, char** argv) {
                   "side 518, white padding)")
       ->check(CLI::IsMember({"crop", "pad"}));
   app->add_option("--dpt_frames_per_chunk",
-                  frames_per_chunk,
+                  options.dpt_frames_per_chunk,
                   "Frames per DPT head pass (bounds peak memory; 0: all)")
       ->check(CLI::NonNegativeNumber);
   if (int rc = Parse(*app, argc, argv); rc >= 0) return rc;
@@ -55,7 +54,6 @@ int RunInfer(int argc, char** argv) {
     return kExitUsage;
   }
   return RunGuarded("infer", [&] {
-    VggtOptions options = model.Options();
     options.depth_head = false;
     for (const std::string& head : Split(heads, ',')) {
       const std::string_view name = Trim(head);
@@ -68,7 +66,6 @@ int RunInfer(int argc, char** argv) {
                               << name << "'; valid: depth, point, none");
       }
     }
-    options.dpt_frames_per_chunk = frames_per_chunk;
     const std::vector<std::filesystem::path> files =
         image_list.empty() ? ListImageFiles(image_path)
                            : ReadImageList(image_list);

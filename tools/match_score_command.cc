@@ -17,12 +17,12 @@ int RunMatchScore(int argc, char** argv) {
   auto app = MakeApp("match_score",
                      "Loop-closure match score alpha of two images from "
                      "VGGT's global attention (METHOD.md section 5)");
-  ModelFlags model;
-  model.Add(*app);
+  VggtOptions model;
+  AddModelFlags(*app, &model);
   std::string image1;
   std::string image2;
   int layer = kDefaultMatchLayer;
-  std::string formula = "released";
+  MatchScoreOptions options;
   std::string plot_path;
   MatchPlotOptions plot;
   app->add_option("--image1", image1, "Query image (frame 0)")->required();
@@ -31,11 +31,13 @@ int RunMatchScore(int argc, char** argv) {
                   layer,
                   "Global attention block (0-based) whose q/k are used")
       ->check(CLI::NonNegativeNumber);
-  app->add_option("--match_formula",
-                  formula,
-                  "released (the authors' code, default) or paper (the "
-                  "paper's equation); METHOD.md section 5")
-      ->check(CLI::IsMember({"released", "paper"}));
+  AddNamedOption(*app,
+                 "--match_formula",
+                 &options.formula,
+                 ParseMatchFormula,
+                 MatchFormulaName,
+                 "released (the authors' code) or paper (the paper's "
+                 "equation); METHOD.md section 5");
   app->add_option("--plot_path",
                   plot_path,
                   "Also write a PNG: both frames, the per-token map of the "
@@ -48,9 +50,7 @@ int RunMatchScore(int argc, char** argv) {
   return RunGuarded("match_score", [&] {
     const ImageBatch pair =
         PreprocessImages({ReadImage(image1), ReadImage(image2)});
-    MatchScoreOptions options;
-    options.formula = ParseMatchFormula(formula);
-    const VggtPredictor predictor(model.Options());
+    const VggtPredictor predictor(model);
     const VggtPredictor::MatchResult result =
         predictor.Match(pair, layer, options);
     std::cout << "layer " << layer << "\n";

@@ -255,6 +255,94 @@ TEST(ReconstructCommandTest, TinyVggtMatchFormulaAndRerankingOptions) {
   EXPECT_FALSE(fs::exists(released / "loops"));
 }
 
+// Acceptance (issue 15): --options_from OUT/report.json reruns with exactly
+// the recorded options: the same trajectory byte for byte, the same options
+// in the new report (but the output folder), and the same model files.
+TEST(ReconstructCommandTest, OptionsFromReportRerunsByteIdentically) {
+  const fs::path images = ColourFolder("reconstruct_replay_in", 0, 399, 1);
+  const fs::path first = testing::MakeTempDir("reconstruct_replay_a");
+  const testing::CommandResult run =
+      Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+          Quoted(first) + TinyVggt() + TinySalad() +
+          " --image_stride 20 --max_image_count 10 --submap_size 3"
+          " --min_disparity 35 --conf_threshold 30 --match_threshold 0.2"
+          " --output_type TXT --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json recorded = ReadJson(first / "report.json");
+  ASSERT_EQ(recorded["model_files"].size(), 4u);  // weights and configs
+  for (const json& file : recorded["model_files"]) {
+    EXPECT_EQ(file["sha256"].get<std::string>().size(), 64u) << file;
+  }
+  EXPECT_EQ(recorded["resolved"]["vggt.device"], "cpu");
+  EXPECT_EQ(recorded["resolved"]["vggt.model_config"], "vggt-tiny-test");
+
+  const fs::path second = testing::MakeTempDir("reconstruct_replay_b");
+  const testing::CommandResult rerun =
+      Cli("reconstruct --options_from " + Quoted(first / "report.json") +
+          " --output_path " + Quoted(second));
+  ASSERT_EQ(rerun.exit_code, 0) << rerun.err;
+  EXPECT_EQ(Slurp(second / "trajectory_tum.txt"),
+            Slurp(first / "trajectory_tum.txt"));
+  EXPECT_EQ(Slurp(second / "sparse" / "0" / "images.txt"),
+            Slurp(first / "sparse" / "0" / "images.txt"));
+  json replayed = ReadJson(second / "report.json");
+  EXPECT_EQ(replayed["options"]["output_path"], second.string());
+  replayed["options"]["output_path"] = first.string();
+  EXPECT_EQ(replayed["options"], recorded["options"]);
+  EXPECT_EQ(replayed["model_files"], recorded["model_files"]);
+  EXPECT_EQ(replayed["loops"], recorded["loops"]);
+}
+
+TEST(ReconstructCommandTest, OptionsFromRefusesOtherModelsAndOtherFiles) {
+  const fs::path dir = testing::MakeTempDir("reconstruct_replay_refuse");
+  const fs::path weights = dir / "vggt.safetensors";
+  fs::copy_file(
+      testing::SharedPath("fixtures/vggt/vggt_tiny.weights.safetensors"),
+      weights);
+  const fs::path images =
+      ColourFolder("reconstruct_replay_refuse_in", 0, 399, 1);
+  const fs::path first = dir / "a";
+  const testing::CommandResult run =
+      Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+          Quoted(first) + " --model_config " +
+          Quoted(testing::SourceDir() / "models/configs/vggt-tiny-test.json") +
+          " --model_path " + Quoted(weights) +
+          " --device cpu --precision fp32 --image_stride 20 --max_image_count 6"
+          " --submap_size 2 --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  // The same file name with one weight changed (the last byte of the data).
+  {
+    std::fstream file(weights, std::ios::in | std::ios::out | std::ios::binary);
+    file.seekg(-1, std::ios::end);
+    const char last = static_cast<char>(file.get());
+    file.seekp(-1, std::ios::end);
+    file.put(static_cast<char>(last ^ 1));
+  }
+  const testing::CommandResult changed =
+      Cli("reconstruct --options_from " + Quoted(first / "report.json") +
+          " --output_path " + Quoted(dir / "b"));
+  EXPECT_EQ(changed.exit_code, 1);
+  EXPECT_EQ(CountLines(changed.err), 1) << changed.err;
+  EXPECT_NE(changed.err.find("the vggt_weights file " + weights.string() +
+                             " has SHA-256"),
+            std::string::npos)
+      << changed.err;
+  EXPECT_FALSE(fs::exists(dir / "b" / "trajectory_tum.txt"));
+
+  const testing::CommandResult missing =
+      Cli("reconstruct --options_from " + Quoted(dir / "none.json"));
+  EXPECT_EQ(missing.exit_code, 2);
+  EXPECT_EQ(CountLines(missing.err), 1) << missing.err;
+  EXPECT_NE(missing.err.find("none.json"), std::string::npos) << missing.err;
+  std::ofstream(dir / "other.json") << R"({"format": "vggt-slam-simulate/1"})";
+  const testing::CommandResult other =
+      Cli("reconstruct --options_from " + Quoted(dir / "other.json"));
+  EXPECT_EQ(other.exit_code, 2);
+  EXPECT_NE(other.err.find("has format vggt-slam-simulate/1"),
+            std::string::npos)
+      << other.err;
+}
+
 // Ground truth of the 7-Scenes frames, by frame number (= timestamp).
 Trajectory GroundTruth() { return ReadSevenScenesPoses(SevenScenes()); }
 

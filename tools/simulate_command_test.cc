@@ -87,8 +87,8 @@ TEST(SimulateCommandTest, SevenScenesRunsOnRealDepthAndImages) {
     ASSERT_EQ(run.exit_code, 0) << run.err;
     const nlohmann::json report = ReadJson(out / "report.json");
     EXPECT_EQ(report["counts"]["frames"], 400);
-    EXPECT_EQ(report["options"]["input"]["source"], "7scenes");
-    EXPECT_EQ(report["options"]["keyframe_rule"], "auto");
+    EXPECT_EQ(report["input"]["source"], "7scenes");
+    EXPECT_EQ(report["options"]["simulator"]["keyframe_rule"], "auto");
     EXPECT_GE(report["counts"]["submaps"].get<int>(), 2);
     // Scored against the dataset's own pose files (stamps = frame numbers).
     const double ate =
@@ -116,7 +116,7 @@ TEST(SimulateCommandTest, ReportsEveryNoiseParameterAndPerSubmapTimes) {
   ASSERT_EQ(run.exit_code, 0) << run.err;
   EXPECT_NE(run.out.find("ate_sim3_rmse_m"), std::string::npos) << run.out;
   const nlohmann::json report = ReadJson(out / "report.json");
-  const nlohmann::json& noise = report["options"]["noise"];
+  const nlohmann::json& noise = report["options"]["simulator"]["noise"];
   EXPECT_EQ(noise["preset"], "vggt");
   for (const char* key : {"scale_log_sigma",
                           "focal_log_sigma",
@@ -131,8 +131,8 @@ TEST(SimulateCommandTest, ReportsEveryNoiseParameterAndPerSubmapTimes) {
                           "confidence_peak"}) {
     EXPECT_TRUE(noise.contains(key)) << key;
   }
-  EXPECT_EQ(report["options"]["seed"], 3);
-  EXPECT_EQ(report["options"]["backend"]["alignment"], "sim3");
+  EXPECT_EQ(report["options"]["simulator"]["seed"], 3);
+  EXPECT_EQ(report["options"]["backend"]["alignment"]["method"], "sim3");
   EXPECT_EQ(report["options"]["loop_closures"], false);
   EXPECT_EQ(report["counts"]["loops_added"], 0);
   EXPECT_GT(report["counts"]["loops_found"].get<int>(), 0);

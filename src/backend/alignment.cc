@@ -298,6 +298,19 @@ const char* AlignmentMethodName(AlignmentMethod method) {
   return "unknown";
 }
 
+const char* DegeneratePolicyName(DegeneratePolicy policy) {
+  return policy == DegeneratePolicy::kUseEstimate ? "use-estimate" : "error";
+}
+
+DegeneratePolicy ParseDegeneratePolicy(const std::string& name) {
+  for (DegeneratePolicy policy :
+       {DegeneratePolicy::kError, DegeneratePolicy::kUseEstimate}) {
+    if (name == DegeneratePolicyName(policy)) return policy;
+  }
+  VGGT_SLAM_THROW_INPUT("unknown degenerate policy '"
+                        << name << "'; valid: error, use-estimate");
+}
+
 AlignmentMethod ParseAlignmentMethod(const std::string& name,
                                      const std::string& option) {
   for (AlignmentMethod method : {AlignmentMethod::kCalibScale,

@@ -100,4 +100,25 @@ std::vector<Eigen::Vector3d> WorldPoints(
   return points;
 }
 
+ImageF DepthInRecoveredCamera(const Eigen::Matrix4d& world_from_node,
+                              const FramePrediction& frame,
+                              const Rigid3d& world_from_cam) {
+  const Rigid3d cam_from_world = world_from_cam.inverse();
+  const Eigen::Matrix3d k_inverse = frame.intrinsics.inverse();
+  ImageF depth = ImageF::Zero(frame.height(), frame.width());
+  for (int v = 0; v < frame.height(); ++v) {
+    for (int u = 0; u < frame.width(); ++u) {
+      const double d = frame.depth(v, u);
+      if (!(d > 0.0)) continue;
+      const Eigen::Vector4d point =
+          world_from_node *
+          (d * (k_inverse * Eigen::Vector3d(u, v, 1.0))).homogeneous();
+      if (!(std::abs(point.w()) > 1e-12)) continue;
+      const double z = (cam_from_world * point.hnormalized()).z();
+      if (std::isfinite(z) && z > 0.0) depth(v, u) = static_cast<float>(z);
+    }
+  }
+  return depth;
+}
+
 }  // namespace vggt_slam

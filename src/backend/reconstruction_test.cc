@@ -147,5 +147,41 @@ TEST(WorldPoints, MapsConfidentPixelsThroughTheNode) {
   EXPECT_THROW(WorldPoints(h, frame, threshold, 1, &colors), InputError);
 }
 
+// A node that is a similarity and a camera that is its rigid part: each
+// depth is the point's z in that camera, i.e. the predicted depth times the
+// scale; a camera rotated away sees points behind it as no depth.
+TEST(DepthInRecoveredCamera, ReproducesThePointsOfTheNode) {
+  FramePrediction frame = Frame(0, 10.0, 1.0f);
+  frame.depth(0, 0) = -1.0f;
+  frame.depth(1, 1) = 0.0f;
+  Sim3d similarity;
+  similarity.scale = 2.5;
+  similarity.rotation =
+      Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  similarity.translation = Eigen::Vector3d(0.5, 1, -2);
+  const Eigen::Matrix4d h = Sl4FromSim3(similarity, "node");
+  Rigid3d world_from_cam;
+  world_from_cam.linear() = similarity.rotation;
+  world_from_cam.translation() = similarity.translation;
+  const ImageF depth = DepthInRecoveredCamera(h, frame, world_from_cam);
+  ASSERT_EQ(depth.rows(), frame.depth.rows());
+  ASSERT_EQ(depth.cols(), frame.depth.cols());
+  EXPECT_EQ(depth(0, 0), 0.0f);
+  EXPECT_EQ(depth(1, 1), 0.0f);
+  for (int v = 0; v < frame.height(); ++v) {
+    for (int u = 0; u < frame.width(); ++u) {
+      if (frame.depth(v, u) > 0.0f) {
+        EXPECT_NEAR(depth(v, u), 2.5 * frame.depth(v, u), 1e-5)
+            << u << "," << v;
+      }
+    }
+  }
+  Rigid3d turned = world_from_cam;
+  turned.linear() =
+      world_from_cam.linear() *
+      Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  EXPECT_TRUE(DepthInRecoveredCamera(h, frame, turned).isZero(0.0));
+}
+
 }  // namespace
 }  // namespace vggt_slam

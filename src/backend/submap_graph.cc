@@ -81,6 +81,10 @@ bool Fail(std::string* why, const std::string& message) {
 
 }  // namespace
 
+const char* JacobianModeName(JacobianMode mode) {
+  return mode == JacobianMode::kAutoDiff ? "autodiff" : "analytic";
+}
+
 const char* BetweenChartName(BetweenChart chart) {
   switch (chart) {
     case BetweenChart::kFirstOrder:

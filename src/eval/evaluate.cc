@@ -33,13 +33,13 @@ std::string Number(double value) {
   return std::string(buffer.data(), result.ptr);
 }
 
-std::string AlignmentTitle(AlignmentMethod method) {
+std::string AlignmentTitle(TrajectoryAlignment method) {
   switch (method) {
-    case AlignmentMethod::kSim3:
+    case TrajectoryAlignment::kSim3:
       return "with Sim(3) Umeyama alignment";
-    case AlignmentMethod::kSe3:
+    case TrajectoryAlignment::kSe3:
       return "with SE(3) Umeyama alignment";
-    case AlignmentMethod::kNone:
+    case TrajectoryAlignment::kNone:
       return "not aligned";
   }
   VGGT_SLAM_CHECK(false, "unhandled alignment method");
@@ -128,10 +128,10 @@ void AppendStatisticsRows(const std::vector<const ErrorStatistics*>& columns,
 
 }  // namespace
 
-AlignmentMethod ParseAlignmentMethod(const std::string& name) {
-  if (name == "sim3") return AlignmentMethod::kSim3;
-  if (name == "se3") return AlignmentMethod::kSe3;
-  if (name == "none") return AlignmentMethod::kNone;
+TrajectoryAlignment ParseTrajectoryAlignment(const std::string& name) {
+  if (name == "sim3") return TrajectoryAlignment::kSim3;
+  if (name == "se3") return TrajectoryAlignment::kSe3;
+  if (name == "none") return TrajectoryAlignment::kNone;
   VGGT_SLAM_THROW_INPUT("unknown alignment '" << name
                                               << "'; valid: sim3, se3, none");
 }
@@ -150,13 +150,13 @@ RpeUnit ParseRpeUnit(const std::string& name) {
                                              << "'; valid: frames, meters");
 }
 
-std::string AlignmentMethodName(AlignmentMethod method) {
+std::string TrajectoryAlignmentName(TrajectoryAlignment method) {
   switch (method) {
-    case AlignmentMethod::kSim3:
+    case TrajectoryAlignment::kSim3:
       return "sim3";
-    case AlignmentMethod::kSe3:
+    case TrajectoryAlignment::kSe3:
       return "se3";
-    case AlignmentMethod::kNone:
+    case TrajectoryAlignment::kNone:
       return "none";
   }
   VGGT_SLAM_CHECK(false, "unhandled alignment method");
@@ -243,7 +243,7 @@ EvaluationResult EvaluateTrajectories(const EvaluationOptions& options,
       Positions(estimate, result.association.estimate_indices);
 
   switch (options.alignment) {
-    case AlignmentMethod::kSim3:
+    case TrajectoryAlignment::kSim3:
       result.groundtruth_from_estimate =
           EstimateSimilarity(estimate_positions,
                              result.groundtruth_positions,
@@ -251,7 +251,7 @@ EvaluationResult EvaluateTrajectories(const EvaluationOptions& options,
                              kAlignmentWhat);
       result.sim3_scale = result.groundtruth_from_estimate.scale;
       break;
-    case AlignmentMethod::kSe3:
+    case TrajectoryAlignment::kSe3:
       result.groundtruth_from_estimate =
           EstimateSimilarity(estimate_positions,
                              result.groundtruth_positions,
@@ -263,7 +263,7 @@ EvaluationResult EvaluateTrajectories(const EvaluationOptions& options,
                                              kAlignmentWhat)
                               .scale;
       break;
-    case AlignmentMethod::kNone:
+    case TrajectoryAlignment::kNone:
       // The scale is informative only here; degenerate input leaves it
       // undefined.
       try {
@@ -356,7 +356,7 @@ std::string EvaluationReportJson(const EvaluationResult& result,
       // nlohmann writes NaN as null: the scale is undefined then.
       {"scale", result.sim3_scale},
       {"alignment",
-       {{"method", AlignmentMethodName(options.alignment)},
+       {{"method", TrajectoryAlignmentName(options.alignment)},
         {"scale", sim3.scale},
         {"rotation",
          {{sim3.rotation(0, 0), sim3.rotation(0, 1), sim3.rotation(0, 2)},
@@ -373,7 +373,7 @@ std::string EvaluationReportJson(const EvaluationResult& result,
        {{"format", TrajectoryFormatName(options.estimate_format)},
         {"groundtruth_format",
          TrajectoryFormatName(options.GroundtruthFormat())},
-        {"alignment", AlignmentMethodName(options.alignment)},
+        {"alignment", TrajectoryAlignmentName(options.alignment)},
         {"association", AssociationMethodName(options.association)},
         {"max_time_diff", options.MaxTimeDiff()},
         {"time_offset", options.time_offset_s}}},

@@ -13,6 +13,7 @@
 
 namespace vggt_slam {
 namespace {
+using testing::InputErrorOf;
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
@@ -44,18 +45,8 @@ nlohmann::json ReadZippedJson(const fs::path& archive, const char* member) {
 }
 
 // The message of the InputError that `body` throws (empty if none).
-template <typename Body>
-std::string InputErrorOf(Body body) {
-  try {
-    body();
-  } catch (const InputError& error) {
-    return error.what();
-  }
-  return "";
-}
-
 EvaluationOptions Options(
-    AlignmentMethod alignment,
+    TrajectoryAlignment alignment,
     AssociationMethod association = AssociationMethod::kEvo) {
   EvaluationOptions options;
   options.alignment = alignment;
@@ -87,7 +78,7 @@ void ExpectStatisticsNear(const ErrorStatistics& actual,
 // --align` as printed in evo's doc/performance.md (EXPECTED_ATE.md §1).
 TEST(EvaluateFr2Desk, Se3MatchesEvoToAllPrintedDigits) {
   const EvaluationResult result =
-      EvaluateTrajectoryFiles(Options(AlignmentMethod::kSe3),
+      EvaluateTrajectoryFiles(Options(TrajectoryAlignment::kSe3),
                               EvoData("fr2_desk_groundtruth.txt"),
                               EvoData("fr2_desk_ORB.txt"));
   EXPECT_EQ(result.ate_m.count, 2174u);
@@ -108,7 +99,7 @@ TEST(EvaluateFr2Desk, Se3MatchesEvoToAllPrintedDigits) {
 // Acceptance 1, TUM side: evaluate_ate.py --verbose (EXPECTED_ATE.md §1).
 TEST(EvaluateFr2Desk, TumAssociationMatchesEvaluateAtePy) {
   const EvaluationResult result = EvaluateTrajectoryFiles(
-      Options(AlignmentMethod::kSe3, AssociationMethod::kTum),
+      Options(TrajectoryAlignment::kSe3, AssociationMethod::kTum),
       EvoData("fr2_desk_groundtruth.txt"),
       EvoData("fr2_desk_ORB.txt"));
   EXPECT_EQ(result.ate_m.count, 2223u);
@@ -122,7 +113,7 @@ TEST(EvaluateFr2Desk, TumAssociationMatchesEvaluateAtePy) {
 
 // Acceptance 2: KITTI_00 against evo's own saved APE results.
 TEST(EvaluateKitti00, Se3MatchesEvoSavedResults) {
-  EvaluationOptions options = Options(AlignmentMethod::kSe3);
+  EvaluationOptions options = Options(TrajectoryAlignment::kSe3);
   options.estimate_format = TrajectoryFormat::kKitti;
   for (const auto& [estimate, archive] :
        {std::pair{"KITTI_00_ORB.txt", "orb_ape.zip"},
@@ -145,7 +136,7 @@ TEST(EvaluateKitti00, Se3MatchesEvoSavedResults) {
 
 // RPE, delta 10 m, translation part, not aligned, against evo's saved results.
 TEST(EvaluateKitti00, RpeByPathLengthMatchesEvoSavedResults) {
-  EvaluationOptions options = Options(AlignmentMethod::kNone);
+  EvaluationOptions options = Options(TrajectoryAlignment::kNone);
   options.estimate_format = TrajectoryFormat::kKitti;
   options.rpe_delta = 10.0;
   options.rpe_unit = RpeUnit::kMeters;
@@ -203,17 +194,17 @@ TEST_P(ExpectedAteTable, MatchesPairsRmseAndScale) {
   const TableRow& row = GetParam();
   const fs::path groundtruth = testing::SharedPath(row.groundtruth);
   const fs::path estimate = testing::SharedPath(row.estimate);
-  for (const AlignmentMethod alignment : {AlignmentMethod::kSe3,
-                                          AlignmentMethod::kSim3,
-                                          AlignmentMethod::kNone}) {
-    SCOPED_TRACE(AlignmentMethodName(alignment));
+  for (const TrajectoryAlignment alignment : {TrajectoryAlignment::kSe3,
+                                              TrajectoryAlignment::kSim3,
+                                              TrajectoryAlignment::kNone}) {
+    SCOPED_TRACE(TrajectoryAlignmentName(alignment));
     const EvaluationResult result =
         EvaluateTrajectoryFiles(Options(alignment), groundtruth, estimate);
     EXPECT_EQ(result.ate_m.count, row.pairs);
-    const double expected = alignment == AlignmentMethod::kSe3 ? row.se3_rmse
-                            : alignment == AlignmentMethod::kSim3
-                                ? row.sim3_rmse
-                                : row.none_rmse;
+    const double expected =
+        alignment == TrajectoryAlignment::kSe3    ? row.se3_rmse
+        : alignment == TrajectoryAlignment::kSim3 ? row.sim3_rmse
+                                                  : row.none_rmse;
     EXPECT_NEAR(result.ate_m.rmse, expected, kPrinted);
     EXPECT_NEAR(result.sim3_scale, row.sim3_scale, kPrinted);
   }
@@ -297,13 +288,13 @@ TEST(EvaluateFr3Subset, FirstFrameStaysUnmatchedAtTenMilliseconds) {
         groundtruth.world_from_cam[nearest - groundtruth.timestamps_s.begin()]);
   }
   const EvaluationResult result = EvaluateTrajectories(
-      Options(AlignmentMethod::kNone), groundtruth, estimate);
+      Options(TrajectoryAlignment::kNone), groundtruth, estimate);
   EXPECT_EQ(result.estimate_poses, 17u);
   ASSERT_EQ(result.ate_m.count, 16u);
   EXPECT_EQ(result.association.estimate_indices.front(), 1u);
   EXPECT_EQ(result.ate_m.max,
             0.0);  // the matched poses are the ground truth's own
-  EvaluationOptions wide = Options(AlignmentMethod::kNone);
+  EvaluationOptions wide = Options(TrajectoryAlignment::kNone);
   wide.max_time_diff_s = 0.07;
   EXPECT_EQ(EvaluateTrajectories(wide, groundtruth, estimate).ate_m.count, 17u);
 }
@@ -345,7 +336,7 @@ TEST(EvaluateTrajectories, Sim3RecoversAKnownSimilarity) {
   const Sim3d estimate_from_groundtruth = KnownSimilarity();
   const Trajectory estimate =
       Transformed(groundtruth, estimate_from_groundtruth);
-  EvaluationOptions options = Options(AlignmentMethod::kSim3);
+  EvaluationOptions options = Options(TrajectoryAlignment::kSim3);
   options.rpe_delta = 5;
   const EvaluationResult sim3 =
       EvaluateTrajectories(options, groundtruth, estimate);
@@ -361,7 +352,7 @@ TEST(EvaluateTrajectories, Sim3RecoversAKnownSimilarity) {
   EXPECT_LT(sim3.rpe->rotation_deg.max, 1e-6);
   // SE(3) cannot undo the scale but still reports the Sim(3) scale.
   const EvaluationResult se3 = EvaluateTrajectories(
-      Options(AlignmentMethod::kSe3), groundtruth, estimate);
+      Options(TrajectoryAlignment::kSe3), groundtruth, estimate);
   EXPECT_GT(se3.ate_m.rmse, 0.1);
   EXPECT_EQ(se3.groundtruth_from_estimate.scale, 1.0);
   EXPECT_NEAR(se3.sim3_scale, 1.0 / 0.37, 1e-10);
@@ -374,7 +365,7 @@ TEST(EvaluateTrajectories, SevenScenesGroundTruthWithATumEstimate) {
   const fs::path estimate_path = testing::MakeTempDir("seven") / "estimate.txt";
   WriteTumTrajectory(estimate_path,
                      Transformed(groundtruth, KnownSimilarity()));
-  EvaluationOptions options = Options(AlignmentMethod::kSim3);
+  EvaluationOptions options = Options(TrajectoryAlignment::kSim3);
   options.groundtruth_format = TrajectoryFormat::kSevenScenes;
   const EvaluationResult result =
       EvaluateTrajectoryFiles(options, folder, estimate_path);
@@ -391,7 +382,7 @@ TEST(EvaluateTrajectories, RefusesFewerThanThreePairs) {
   EXPECT_THAT(
       InputErrorOf([&] {
         EvaluateTrajectories(
-            Options(AlignmentMethod::kNone), groundtruth, estimate);
+            Options(TrajectoryAlignment::kNone), groundtruth, estimate);
       }),
       HasSubstr("only 2 of 2 estimate poses matched a ground-truth pose"));
 }
@@ -406,20 +397,20 @@ TEST(EvaluateTrajectories, RefusesSim3OnCollinearPositions) {
   }
   EXPECT_THAT(InputErrorOf([&] {
                 EvaluateTrajectories(
-                    Options(AlignmentMethod::kSim3), line, line);
+                    Options(TrajectoryAlignment::kSim3), line, line);
               }),
               HasSubstr("degenerate (all on one line"));
   const EvaluationResult none =
-      EvaluateTrajectories(Options(AlignmentMethod::kNone), line, line);
+      EvaluateTrajectories(Options(TrajectoryAlignment::kNone), line, line);
   EXPECT_EQ(none.ate_m.rmse, 0.0);
   EXPECT_TRUE(std::isnan(none.sim3_scale));
   const nlohmann::json report = nlohmann::json::parse(
-      EvaluationReportJson(none, Options(AlignmentMethod::kNone)));
+      EvaluationReportJson(none, Options(TrajectoryAlignment::kNone)));
   EXPECT_TRUE(report.at("scale").is_null());
 }
 
 TEST(EvaluateTrajectories, RefusesAnRpeDeltaWithoutPairs) {
-  EvaluationOptions options = Options(AlignmentMethod::kSe3);
+  EvaluationOptions options = Options(TrajectoryAlignment::kSe3);
   options.rpe_delta = 1000.0;
   options.rpe_unit = RpeUnit::kMeters;
   const Trajectory helix = Helix(30);
@@ -446,12 +437,12 @@ TEST(EvaluationOptions, CheckRejectsInvalidValues) {
   EXPECT_TRUE(options.Check(&why));
   options.time_offset_s = std::nan("");
   EXPECT_FALSE(options.Check(&why));
-  EXPECT_THAT(InputErrorOf([] { ParseAlignmentMethod("sim2"); }),
+  EXPECT_THAT(InputErrorOf([] { ParseTrajectoryAlignment("sim2"); }),
               HasSubstr("valid: sim3, se3, none"));
 }
 
 TEST(EvaluationReport, JsonHasTheDocumentedKeysWithFullPrecision) {
-  EvaluationOptions options = Options(AlignmentMethod::kSe3);
+  EvaluationOptions options = Options(TrajectoryAlignment::kSe3);
   options.rpe_delta = 10;
   const EvaluationResult result =
       EvaluateTrajectoryFiles(options,
@@ -477,19 +468,20 @@ TEST(EvaluationReport, JsonHasTheDocumentedKeysWithFullPrecision) {
   EXPECT_EQ(report.at("warnings").size(), 1u);
   EvaluationResult no_rpe = result;
   no_rpe.rpe.reset();
-  EXPECT_EQ(nlohmann::json::parse(
-                EvaluationReportJson(no_rpe, Options(AlignmentMethod::kSe3)))
-                .count("rpe"),
-            0u);
+  EXPECT_EQ(
+      nlohmann::json::parse(
+          EvaluationReportJson(no_rpe, Options(TrajectoryAlignment::kSe3)))
+          .count("rpe"),
+      0u);
 }
 
 TEST(EvaluationReport, SummaryPrintsEvoStyleRows) {
   const EvaluationResult result =
-      EvaluateTrajectoryFiles(Options(AlignmentMethod::kSe3),
+      EvaluateTrajectoryFiles(Options(TrajectoryAlignment::kSe3),
                               EvoData("fr2_desk_groundtruth.txt"),
                               EvoData("fr2_desk_ORB.txt"));
   const std::string summary =
-      FormatEvaluationSummary(result, Options(AlignmentMethod::kSe3));
+      FormatEvaluationSummary(result, Options(TrajectoryAlignment::kSe3));
   EXPECT_THAT(summary, HasSubstr("with SE(3) Umeyama alignment"));
   EXPECT_THAT(summary, HasSubstr("     pairs\t2174\n"));
   EXPECT_THAT(summary, HasSubstr("      rmse\t0.008119\n"));

@@ -319,13 +319,13 @@ std::vector<bool> ConnectedSegments(const std::vector<double>& timestamps_s) {
   return connected;
 }
 
-std::string AlignmentLabel(AlignmentMethod method) {
+std::string AlignmentLabel(TrajectoryAlignment method) {
   switch (method) {
-    case AlignmentMethod::kSim3:
+    case TrajectoryAlignment::kSim3:
       return "Sim(3) alignment";
-    case AlignmentMethod::kSe3:
+    case TrajectoryAlignment::kSe3:
       return "SE(3) alignment";
-    case AlignmentMethod::kNone:
+    case TrajectoryAlignment::kNone:
       return "no alignment";
   }
   VGGT_SLAM_CHECK(false, "unhandled alignment method");

@@ -29,7 +29,7 @@ int ColouredPixels(const cv::Mat& image) {
 
 TEST(WriteTrajectoryPlot, WritesADecodablePngWithTheEstimateDrawn) {
   EvaluationOptions options;
-  options.alignment = AlignmentMethod::kSe3;
+  options.alignment = TrajectoryAlignment::kSe3;
   const EvaluationResult result = EvaluateTrajectoryFiles(
       options,
       testing::SharedPath("data/evo_test_data/fr2_desk_groundtruth.txt"),

@@ -82,4 +82,14 @@ Eigen::Matrix3d IntrinsicsOnGrid(const NetworkGridMapping& mapping,
   return k;
 }
 
+Eigen::Matrix3d KnownIntrinsicsOnGrid(const std::array<double, 4>& intrinsics,
+                                      int original_width,
+                                      int original_height,
+                                      int grid_width,
+                                      int grid_height) {
+  const NetworkGridMapping mapping = ComputeNetworkGridMapping(
+      original_width, original_height, grid_width, grid_height, "--intrinsics");
+  return IntrinsicsOnGrid(mapping, intrinsics);
+}
+
 }  // namespace vggt_slam

@@ -2,10 +2,15 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
+#include "vggt_slam/testing/testing.h"
 #include "vggt_slam/util/error.h"
 
 namespace vggt_slam {
 namespace {
+using testing::Contains;
+using testing::InputErrorOf;
 
 // The sizes of ../shared/fixtures/vggt/README.md, table of section 2e.
 TEST(NetworkGrid, PreprocessedHeightsMatchTheFixtures) {
@@ -90,6 +95,62 @@ TEST(NetworkGrid, MismatchedGridNamesTheContext) {
     EXPECT_NE(std::string(error.what()).find("518x392"), std::string::npos)
         << error.what();
   }
+}
+
+TEST(KnownIntrinsicsOnGrid, LandscapeResizeByHand) {
+  // 640x480 -> width 518: scale 518 / 640 = 0.809375 both ways before
+  // rounding, height 388.5 -> 392 (28 x 14), no crop. VGGT's pixel centres
+  // are at integers, COLMAP's at +0.5: c_grid = c * s - 0.5.
+  const Eigen::Matrix3d k =
+      KnownIntrinsicsOnGrid({585.0, 590.0, 320.5, 240.5}, 640, 480, 518, 392);
+  EXPECT_NEAR(k(0, 0), 585.0 * 518 / 640, 1e-12);
+  EXPECT_NEAR(k(1, 1), 590.0 * 392 / 480, 1e-12);
+  EXPECT_NEAR(k(0, 2), 320.5 * 518 / 640 - 0.5, 1e-12);
+  EXPECT_NEAR(k(1, 2), 240.5 * 392 / 480 - 0.5, 1e-12);
+  EXPECT_EQ(k(0, 1), 0.0);
+  EXPECT_EQ(k(2, 0), 0.0);
+  EXPECT_EQ(k(2, 1), 0.0);
+  EXPECT_EQ(k(2, 2), 1.0);
+}
+
+TEST(KnownIntrinsicsOnGrid, PortraitCropByHand) {
+  // 480x640 -> width 518, height 640 * 518 / 480 = 690.67 -> 686 (49 x 14),
+  // then (686 - 518) / 2 = 84 rows cropped above.
+  const Eigen::Matrix3d k =
+      KnownIntrinsicsOnGrid({500.0, 500.0, 240.0, 320.0}, 480, 640, 518, 518);
+  EXPECT_NEAR(k(0, 0), 500.0 * 518 / 480, 1e-12);
+  EXPECT_NEAR(k(1, 1), 500.0 * 686 / 640, 1e-12);
+  EXPECT_NEAR(k(0, 2), 240.0 * 518 / 480 - 0.5, 1e-12);
+  EXPECT_NEAR(k(1, 2), 320.0 * 686 / 640 - 0.5 - 84, 1e-12);
+}
+
+TEST(KnownIntrinsicsOnGrid, ProjectsWhereTheOriginalCameraDoes) {
+  // A point seen by the original camera (COLMAP convention) and by the grid
+  // camera lands on the same image point through the grid mapping.
+  const std::array<double, 4> original = {585.0, 585.0, 318.0, 243.0};
+  for (const auto& [w, h, gw, gh] : {std::array{640, 480, 518, 392},
+                                     std::array{480, 640, 518, 518},
+                                     std::array{640, 480, 640, 480}}) {
+    const Eigen::Matrix3d k = KnownIntrinsicsOnGrid(original, w, h, gw, gh);
+    const NetworkGridMapping mapping =
+        ComputeNetworkGridMapping(w, h, gw, gh, "test");
+    for (const Eigen::Vector3d& point :
+         {Eigen::Vector3d(0.3, -0.2, 2.0), Eigen::Vector3d(-1.0, 0.7, 3.5)}) {
+      const Eigen::Vector2d in_original(
+          original[0] * point.x() / point.z() + original[2],
+          original[1] * point.y() / point.z() + original[3]);
+      const Eigen::Vector2d on_grid = (k * point).hnormalized();
+      EXPECT_LT((mapping.GridToOriginal(on_grid) - in_original).norm(), 1e-9)
+          << w << "x" << h << " -> " << gw << "x" << gh;
+    }
+  }
+}
+
+TEST(KnownIntrinsicsOnGrid, GridThatIsNotTheNetworksIsAnInputError) {
+  const std::string error = InputErrorOf([] {
+    KnownIntrinsicsOnGrid({585, 585, 320, 240}, 640, 480, 518, 400);
+  });
+  EXPECT_TRUE(Contains(error, "--intrinsics")) << error;
 }
 
 }  // namespace

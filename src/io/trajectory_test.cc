@@ -10,6 +10,7 @@
 
 namespace vggt_slam {
 namespace {
+using testing::InputErrorOf;
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
@@ -20,16 +21,6 @@ fs::path WriteText(const std::string& name, const std::string& text) {
 }
 
 // The message of the InputError that `read` throws (empty if none).
-template <typename Read>
-std::string InputErrorOf(Read read) {
-  try {
-    read();
-  } catch (const InputError& error) {
-    return error.what();
-  }
-  return "";
-}
-
 TEST(TumTrajectory, ReadsTheFr1XyzGroundTruthAsWritten) {
   const fs::path path =
       testing::SharedPath("data/evo_test_data/freiburg1_xyz-groundtruth.txt");

@@ -5,6 +5,7 @@
 #include <functional>
 
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 #include "vggt_slam/util/statistics.h"
 
 namespace vggt_slam {
@@ -158,18 +159,10 @@ const char* MatchFormulaName(MatchFormula formula) {
 }
 
 bool MatchScoreOptions::Check(std::string* why) const {
-  if (!(top_fraction > 0.0 && top_fraction <= 1.0)) {
-    if (why)
-      *why =
-          "top_fraction must be in (0, 1], got " + std::to_string(top_fraction);
-    return false;
-  }
-  if (!(percentile >= 0.0 && percentile <= 100.0)) {
-    if (why)
-      *why =
-          "percentile must be in [0, 100], got " + std::to_string(percentile);
-    return false;
-  }
+  VGGT_SLAM_CHECK_OPTION(
+      top_fraction > 0.0 && top_fraction <= 1.0, top_fraction, "in (0, 1]");
+  VGGT_SLAM_CHECK_OPTION(
+      percentile >= 0.0 && percentile <= 100.0, percentile, "in [0, 100]");
   return true;
 }
 

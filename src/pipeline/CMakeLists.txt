@@ -10,8 +10,12 @@ vggt_slam_add_library(pipeline
     cache.cc
     vggt_submap_predictor.cc
     sim_predictor.cc
+    keyframe_store.cc
+    loop_closer.cc
     reconstruct.cc
     report.cc
+    options_json.cc
+    model_files.cc
     salad_descriptor_extractor.cc
     image_retrieval.cc
     simulate.cc
@@ -26,14 +30,15 @@ vggt_slam_add_library(pipeline
     vggt_slam::util
   PRIVATE_DEPS
     nlohmann_json::nlohmann_json
-    opencv_imgproc)
+    opencv_imgproc
+    OpenSSL::Crypto)
 
 vggt_slam_add_test(pipeline_image_input_test SOURCES image_input_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
 vggt_slam_add_test(pipeline_submap_assembler_test SOURCES submap_assembler_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
 vggt_slam_add_test(pipeline_cache_test SOURCES cache_test.cc
-  DEPS vggt_slam::pipeline LABELS unit)
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
 vggt_slam_add_test(pipeline_report_test SOURCES report_test.cc
   DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
 vggt_slam_add_test(pipeline_sim_predictor_test SOURCES sim_predictor_test.cc
@@ -51,4 +56,12 @@ vggt_slam_add_test(pipeline_salad_descriptor_extractor_test
   SOURCES salad_descriptor_extractor_test.cc
   DEPS vggt_slam::pipeline vggt_slam::io LABELS parity)
 vggt_slam_add_test(pipeline_simulate_test SOURCES simulate_test.cc
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_options_json_test SOURCES options_json_test.cc
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_model_files_test SOURCES model_files_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_keyframe_store_test SOURCES keyframe_store_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_loop_closer_test SOURCES loop_closer_test.cc
   DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)

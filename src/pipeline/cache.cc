@@ -9,7 +9,9 @@
 
 #include "loop_attempt_json.h"
 #include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/pipeline/options_json.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/file.h"
 
 namespace vggt_slam {
 namespace fs = std::filesystem;
@@ -298,6 +300,117 @@ FramePrediction ReadCachedFrame(const fs::path& path, int frame) {
   } catch (const json::exception& error) {
     ThrowCorrupt(path, error.what());
   }
+}
+
+namespace {
+
+constexpr const char* kRunManifest = "run.json";
+constexpr const char* kRunFormat = "vggt-slam-run/2";
+
+// Order-sensitive 64-bit FNV-1a: enough to notice another image list.
+uint64_t Fnv1a(const std::string& text, uint64_t hash) {
+  for (unsigned char c : text) {
+    hash ^= c;
+    hash *= 1099511628211ull;
+  }
+  return hash;
+}
+
+// "backend.sigma (cached run: 0.05, now: 0.1)" for the first setting that
+// differs, "" when none does.
+std::string FirstDifference(const json& cached, const json& now) {
+  const json flat_cached = cached.flatten();
+  const json flat_now = now.flatten();
+  for (auto it = flat_now.begin(); it != flat_now.end(); ++it) {
+    const auto before = flat_cached.find(it.key());
+    if (before == flat_cached.end() || *before != it.value()) {
+      std::string key = it.key().substr(1);
+      std::replace(key.begin(), key.end(), '/', '.');
+      return key + " (cached run: " +
+             (before == flat_cached.end() ? "none" : before->dump()) +
+             ", now: " + it.value().dump() + ")";
+    }
+  }
+  for (auto it = flat_cached.begin(); it != flat_cached.end(); ++it) {
+    if (!flat_now.contains(it.key())) {
+      return it.key().substr(1) + " (cached run: " + it.value().dump() +
+             ", now: none)";
+    }
+  }
+  return "";
+}
+
+}  // namespace
+
+json RunFingerprint(const ReconstructOptions& options,
+                    const std::vector<std::string>& image_names,
+                    const std::vector<ModelFile>& model_files,
+                    const std::string& predictor,
+                    const std::string& retrieval) {
+  json settings = ToJson(options);
+  // Where the run reads and writes, what only the exports use, and the
+  // thread count may change between a run and its resumption.
+  for (const char* key : {"image_path",
+                          "output_path",
+                          "resume",
+                          "exports",
+                          "export_loop_plots"}) {
+    settings.erase(key);
+  }
+  settings["vggt"].erase("num_threads");
+  uint64_t hash = 1469598103934665603ull;
+  for (const std::string& name : image_names) hash = Fnv1a(name + "\n", hash);
+  json models = json::object();
+  for (const ModelFile& file : model_files) models[file.role] = file.sha256;
+  return {{"options", settings},
+          {"images", {{"count", image_names.size()}, {"names_fnv1a", hash}}},
+          {"model_sha256", models},
+          {"predictor", predictor},
+          {"retrieval", retrieval}};
+}
+
+void WriteRunManifest(const fs::path& cache_dir, const json& fingerprint) {
+  const json run = {{"format", kRunFormat}, {"fingerprint", fingerprint}};
+  WriteFileAtomically(cache_dir / kRunManifest,
+                      [&](std::ostream& out) { out << run.dump(2) << "\n"; });
+}
+
+bool HasRunManifest(const fs::path& cache_dir) {
+  return fs::is_regular_file(cache_dir / kRunManifest);
+}
+
+void CheckRunManifest(const fs::path& cache_dir,
+                      const json& fingerprint,
+                      const fs::path& output) {
+  const fs::path manifest = cache_dir / kRunManifest;
+  const json cached = json::parse(ReadTextFile(manifest), nullptr, false);
+  if (cached.is_discarded() || !cached.is_object() ||
+      !cached.contains("fingerprint")) {
+    VGGT_SLAM_THROW_INPUT("cannot resume: " << manifest.string()
+                                            << " is unreadable; start over "
+                                               "with --overwrite 1");
+  }
+  if (cached.value("format", "") != kRunFormat) {
+    VGGT_SLAM_THROW_INPUT("cannot resume: "
+                          << manifest.string() << " was written by another "
+                          << "version of vggt-slam (format "
+                          << cached.value("format", "none") << ", expected "
+                          << kRunFormat << "); start over with --overwrite 1");
+  }
+  const std::string difference =
+      FirstDifference(cached.at("fingerprint"), fingerprint);
+  if (!difference.empty()) {
+    VGGT_SLAM_THROW_INPUT("cannot resume the run in "
+                          << output.string() << ": " << difference
+                          << " differs; use the same options, or start "
+                             "over with --overwrite 1");
+  }
+}
+
+int CountCachedSubmaps(const fs::path& cache_dir) {
+  int count = 0;
+  while (fs::exists(SubmapCachePath(cache_dir, count))) ++count;
+  return count;
 }
 
 }  // namespace vggt_slam

@@ -4,10 +4,13 @@
 
 #include <cmath>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <random>
 
+#include "vggt_slam/pipeline/reconstruct.h"
 #include "vggt_slam/testing/testing.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/file.h"
 
 namespace vggt_slam {
 namespace {
@@ -171,6 +174,95 @@ TEST(Cache, CorruptFilesAreErrorsNamingTheFile) {
         << error.what();
   }
   EXPECT_THROW(ReadSubmapRecord(dir / "missing.safetensors"), InputError);
+}
+
+ReconstructOptions FingerprintOptions() {
+  ReconstructOptions options;
+  options.image_path = "/data/in";
+  options.output_path = "/data/out";
+  return options;
+}
+
+std::string ResumeError(const fs::path& cache_dir, const nlohmann::json& now) {
+  try {
+    CheckRunManifest(cache_dir, now, "/data/out");
+  } catch (const InputError& error) {
+    return error.what();
+  }
+  return "";
+}
+
+TEST(RunManifest, SameRunResumesAndTheFirstDifferenceIsNamed) {
+  const fs::path cache = testing::MakeTempDir("run_manifest");
+  const std::vector<std::string> names = {"a.png", "b.png"};
+  const std::vector<ModelFile> models = {{"vggt_weights", "/w", 1, "ab"}};
+  const nlohmann::json fingerprint =
+      RunFingerprint(FingerprintOptions(), names, models, "sim", "truth");
+  EXPECT_FALSE(HasRunManifest(cache));
+  WriteRunManifest(cache, fingerprint);
+  EXPECT_TRUE(HasRunManifest(cache));
+  EXPECT_EQ(ResumeError(cache, fingerprint), "");
+
+  // Folders, exports, resume and threads may change between the two runs.
+  ReconstructOptions moved = FingerprintOptions();
+  moved.image_path = "/elsewhere";
+  moved.output_path = "/other";
+  moved.exports.voxel_size = 0.5;
+  moved.resume = true;
+  moved.vggt.num_threads = 7;
+  EXPECT_EQ(
+      ResumeError(cache, RunFingerprint(moved, names, models, "sim", "truth")),
+      "");
+
+  ReconstructOptions sigma = FingerprintOptions();
+  sigma.backend.sigma = 0.1;
+  EXPECT_EQ(
+      ResumeError(cache, RunFingerprint(sigma, names, models, "sim", "truth")),
+      "cannot resume the run in /data/out: options.backend.sigma (cached "
+      "run: 0.05, now: 0.1) differs; use the same options, or start "
+      "over with --overwrite 1");
+  const std::string renamed = ResumeError(
+      cache,
+      RunFingerprint(
+          FingerprintOptions(), {"a.png", "c.png"}, models, "sim", "truth"));
+  EXPECT_NE(renamed.find("images.names_fnv1a"), std::string::npos) << renamed;
+  const std::string other_model =
+      ResumeError(cache,
+                  RunFingerprint(FingerprintOptions(),
+                                 names,
+                                 {{"vggt_weights", "/w", 1, "cd"}},
+                                 "sim",
+                                 "truth"));
+  EXPECT_NE(other_model.find("model_sha256.vggt_weights (cached run: \"ab\""),
+            std::string::npos)
+      << other_model;
+}
+
+TEST(RunManifest, UnreadableOrOlderManifestsAreRefused) {
+  const fs::path cache = testing::MakeTempDir("run_manifest_bad");
+  const nlohmann::json fingerprint =
+      RunFingerprint(FingerprintOptions(), {"a.png"}, {}, "sim", "");
+  WriteFileAtomically(cache / "run.json",
+                      [](std::ostream& out) { out << "{broken"; });
+  EXPECT_NE(ResumeError(cache, fingerprint).find("is unreadable"),
+            std::string::npos);
+  WriteFileAtomically(cache / "run.json", [](std::ostream& out) {
+    out << R"({"format": "vggt-slam-run/1", "fingerprint": {}})";
+  });
+  EXPECT_NE(ResumeError(cache, fingerprint)
+                .find("written by another version of vggt-slam (format "
+                      "vggt-slam-run/1"),
+            std::string::npos);
+}
+
+TEST(RunManifest, CountsConsecutiveSubmapFiles) {
+  const fs::path cache = testing::MakeTempDir("count_submaps");
+  EXPECT_EQ(CountCachedSubmaps(cache), 0);
+  for (int k : {0, 1, 3}) {
+    WriteFileAtomically(SubmapCachePath(cache, k),
+                        [](std::ostream& out) { out << "x"; });
+  }
+  EXPECT_EQ(CountCachedSubmaps(cache), 2);
 }
 
 }  // namespace

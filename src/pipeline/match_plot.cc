@@ -9,6 +9,7 @@
 
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/options.h"
 
 namespace vggt_slam {
 namespace {
@@ -56,15 +57,10 @@ std::string Number(double value) {
 }  // namespace
 
 bool MatchPlotOptions::Check(std::string* why) const {
-  if (patch_size < 1) {
-    if (why)
-      *why = "patch_size must be >= 1, got " + std::to_string(patch_size);
-    return false;
-  }
-  if (!(overlay_opacity >= 0.0 && overlay_opacity <= 1.0)) {
-    if (why) *why = "overlay_opacity must be in [0, 1]";
-    return false;
-  }
+  VGGT_SLAM_CHECK_OPTION(patch_size >= 1, patch_size, ">= 1");
+  VGGT_SLAM_CHECK_OPTION(overlay_opacity >= 0.0 && overlay_opacity <= 1.0,
+                         overlay_opacity,
+                         "in [0, 1]");
   return true;
 }
 

@@ -3,11 +3,16 @@
 #include <nlohmann/json.hpp>
 
 #include "loop_attempt_json.h"
+#include "vggt_slam/pipeline/options_json.h"
+#include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
+#include "vggt_slam/util/string.h"
 
 namespace vggt_slam {
 using nlohmann::json;
 namespace {
+
+constexpr const char* kReportFormat = "vggt-slam-reconstruct-report/2";
 
 json SolveJson(const SolveSummary& solve) {
   return {{"solved", solve.solved},
@@ -19,50 +24,15 @@ json SolveJson(const SolveSummary& solve) {
           {"termination", solve.termination}};
 }
 
-json OptionsJson(const ReconstructOptions& options) {
-  const VggtOptions& vggt = options.vggt;
-  json predictor = {{"kind", PredictorKindName(options.predictor)}};
-  if (options.predictor == PredictorKind::kVggt) {
-    predictor["model_path"] = vggt.model_path.string();
-    predictor["model_config"] = vggt.model_config.string();
-    predictor["device"] = ComputeDeviceName(vggt.device);
-    predictor["precision"] = PrecisionName(vggt.precision);
-    predictor["retrieval_model_path"] = options.retrieval_model_path.string();
-    predictor["retrieval_model_config"] =
-        options.retrieval_model_config.string();
-  } else {
-    predictor["sim_dataset_path"] = options.sim.dataset_path.string();
-    predictor["sim_noise"] = options.sim.noise.preset;
-    predictor["sim_seed"] = options.sim.seed;
+json ModelFilesJson(const std::vector<ModelFile>& files) {
+  json list = json::array();
+  for (const ModelFile& file : files) {
+    list.push_back({{"role", file.role},
+                    {"path", file.path.string()},
+                    {"bytes", file.bytes},
+                    {"sha256", file.sha256}});
   }
-  return {
-      {"image_path", options.image_path.string()},
-      {"output_path", options.output_path.string()},
-      {"image_stride", options.input.image_stride},
-      {"max_image_count", options.input.max_image_count},
-      {"min_disparity", options.keyframes.min_disparity_px},
-      {"submap_size", options.submap_size},
-      {"conf_threshold", options.backend.conf_threshold_percent},
-      {"alignment", AlignmentMethodName(options.backend.alignment.method)},
-      {"sigma", options.backend.sigma},
-      {"max_loops", options.retrieval.max_loops},
-      {"lc_threshold", options.retrieval.lc_threshold},
-      {"match_threshold", options.match_threshold},
-      {"match_layer", options.match_layer},
-      {"match_formula", MatchFormulaName(options.match_formula)},
-      {"lc_rerank_topk", options.lc_rerank_topk},
-      {"export_loop_plots", options.export_loop_plots},
-      {"salad_input", SaladInputName(options.salad_input)},
-      {"camera_model", CameraModelName(options.camera_model)},
-      {"intrinsics",
-       options.camera_model == CameraModel::kKnown ? json(options.intrinsics)
-                                                   : json(nullptr)},
-      {"output_type", ColmapFormatName(options.exports.output_type)},
-      {"export_mvs", options.exports.export_mvs},
-      {"voxel_size", options.exports.voxel_size},
-      {"overwrite", options.exports.overwrite},
-      {"resume", options.resume},
-      {"predictor", predictor}};
+  return list;
 }
 
 json TimingsJson(const StageTimings& timings, int num_keyframes) {
@@ -87,6 +57,47 @@ json TimingsJson(const StageTimings& timings, int num_keyframes) {
 }
 
 }  // namespace
+
+std::string SubmapLogLine(const SubmapSummary& summary,
+                          const std::vector<LoopAttempt>& loops,
+                          bool retrieval_on) {
+  std::ostringstream line;
+  line << "submap " << summary.submap_index
+       << (summary.from_cache ? " (cached)" : "") << ": keyframes "
+       << summary.first_keyframe << "-" << summary.last_keyframe << " ("
+       << summary.num_frames << " frames), scale ";
+  if (summary.submap_index == 0) {
+    line << "- (first)";
+  } else {
+    line << FormatFixed(summary.scale, 4) << " [" << summary.scale_pixels
+         << ", " << summary.scale_num_pixels << " px]";
+  }
+  line << ", conf > " << FormatFixed(summary.confidence_threshold, 3) << ", LM "
+       << (summary.solve.solved
+               ? std::to_string(summary.solve.iterations) + " it, cost " +
+                     FormatScientific(summary.solve.initial_cost, 2) + " -> " +
+                     FormatScientific(summary.solve.final_cost, 2)
+               : std::string("skipped"));
+  if (!retrieval_on) {
+    line << ", no retrieval";
+  } else if (loops.empty()) {
+    line << ", no loop candidate";
+  }
+  size_t next_solve = 0;
+  for (const LoopAttempt& loop : loops) {
+    line << "; loop kf " << loop.query_keyframe << " -> kf "
+         << loop.retrieved_keyframe << " (submap " << loop.retrieved_submap
+         << ", d " << FormatFixed(loop.distance, 3) << ") alpha "
+         << FormatFixed(loop.alpha, 3) << ": " << loop.outcome;
+    if (loop.accepted && next_solve < summary.loop_solves.size()) {
+      const SolveSummary& solve = summary.loop_solves[next_solve++];
+      line << " (LM " << solve.iterations << " it, cost "
+           << FormatScientific(solve.initial_cost, 2) << " -> "
+           << FormatScientific(solve.final_cost, 2) << ")";
+    }
+  }
+  return line.str();
+}
 
 std::string ReconstructReportJson(const ReconstructOptions& options,
                                   const ReconstructResult& result) {
@@ -114,10 +125,16 @@ std::string ReconstructReportJson(const ReconstructOptions& options,
          {"cache_bytes", submap.cache_bytes}});
   }
   const json loops = result.loops;
+  json resolved = json::object();
+  for (const auto& [key, value] : result.provenance.resolved) {
+    resolved[key] = value;
+  }
   const ExportSummary& exports = result.exports;
   const json report = {
-      {"format", "vggt-slam-reconstruct-report/1"},
-      {"options", OptionsJson(options)},
+      {"format", kReportFormat},
+      {"options", ToJson(options)},
+      {"resolved", resolved},
+      {"model_files", ModelFilesJson(result.provenance.model_files)},
       {"predictor", result.predictor},
       {"retrieval", result.retrieval},
       {"counts",
@@ -162,6 +179,33 @@ void WriteReconstructReport(const std::filesystem::path& path,
                             const ReconstructResult& result) {
   const std::string text = ReconstructReportJson(options, result);
   WriteFileAtomically(path, [&](std::ostream& out) { out << text; });
+}
+
+RecordedRun ReadRecordedRun(const std::filesystem::path& report_path) {
+  const std::string source = report_path.string();
+  const json report = json::parse(ReadTextFile(report_path), nullptr, false);
+  if (report.is_discarded() || !report.is_object()) {
+    VGGT_SLAM_THROW_INPUT(source << " is not JSON; give the report.json of a "
+                                    "vggt-slam reconstruct run");
+  }
+  if (report.value("format", "") != kReportFormat) {
+    VGGT_SLAM_THROW_INPUT(source
+                          << " has format " << report.value("format", "none")
+                          << ", not " << kReportFormat
+                          << " (a report.json of another command or version)");
+  }
+  RecordedRun run;
+  run.options = ReconstructOptionsFromJson(report.at("options"), source);
+  run.models.source = source;
+  for (const json& file : report.value("model_files", json::array())) {
+    ModelFile model;
+    model.role = file.value("role", "");
+    model.path = file.value("path", "");
+    model.bytes = file.value("bytes", uint64_t{0});
+    model.sha256 = file.value("sha256", "");
+    run.models.files.push_back(std::move(model));
+  }
+  return run;
 }
 
 }  // namespace vggt_slam

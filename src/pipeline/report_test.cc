@@ -7,7 +7,10 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "vggt_slam/pipeline/options_json.h"
 #include "vggt_slam/testing/testing.h"
+#include "vggt_slam/util/error.h"
+#include "vggt_slam/util/file.h"
 
 namespace vggt_slam {
 namespace {
@@ -121,62 +124,129 @@ ReconstructResult HandResult() {
   return result;
 }
 
-TEST(Report, HoldsTheConfigurationActuallyUsed) {
+// Acceptance (issue 15): report.json holds every option, nested as the
+// structs are, and reads back to the same options.
+TEST(Report, HoldsEveryOptionActuallyUsed) {
   const ReconstructOptions options = SimOptions();
   const json report = json::parse(ReconstructReportJson(options, HandResult()));
-  EXPECT_EQ(report.at("format"), "vggt-slam-reconstruct-report/1");
+  EXPECT_EQ(report.at("format"), "vggt-slam-reconstruct-report/2");
   const json& o = report.at("options");
+  EXPECT_EQ(o, ToJson(options));
   EXPECT_EQ(o.at("image_path"), "/data/kitchen/images");
-  EXPECT_EQ(o.at("output_path"), "/tmp/out");
-  EXPECT_EQ(o.at("image_stride"), 3);
-  EXPECT_EQ(o.at("max_image_count"), 120);
-  EXPECT_EQ(o.at("min_disparity"), 42.5);
-  EXPECT_EQ(o.at("submap_size"), 7);
-  EXPECT_EQ(o.at("conf_threshold"), 33.0);
-  EXPECT_EQ(o.at("alignment"), "sim3");
-  EXPECT_EQ(o.at("max_loops"), 2);
-  EXPECT_EQ(o.at("lc_threshold"), 0.8);
-  EXPECT_EQ(o.at("match_threshold"), 0.61);
-  EXPECT_EQ(o.at("match_layer"), 9);
+  EXPECT_EQ(o.at("input").at("image_stride"), 3);
+  EXPECT_EQ(o.at("keyframes").at("min_disparity_px"), 42.5);
+  EXPECT_EQ(o.at("backend").at("conf_threshold_percent"), 33.0);
+  EXPECT_EQ(o.at("backend").at("alignment").at("method"), "sim3");
+  EXPECT_EQ(o.at("backend").at("solver").at("max_iterations"), 100);
   EXPECT_EQ(o.at("match_formula"), "paper");
-  EXPECT_EQ(o.at("lc_rerank_topk"), 3);
-  EXPECT_EQ(o.at("salad_input"), "original");
-  EXPECT_EQ(o.at("export_loop_plots"), true);
-  EXPECT_EQ(o.at("camera_model"), "known");
   EXPECT_EQ(o.at("intrinsics"), json({585.0, 586.0, 320.5, 240.25}));
-  EXPECT_EQ(o.at("output_type"), "TXT");
-  EXPECT_EQ(o.at("export_mvs"), true);
-  EXPECT_EQ(o.at("voxel_size"), 0.02);
-  EXPECT_EQ(o.at("overwrite"), true);
-  EXPECT_EQ(o.at("resume"), true);
-  const json& predictor = o.at("predictor");
-  EXPECT_EQ(predictor.at("kind"), "sim");
-  EXPECT_EQ(predictor.at("sim_dataset_path"), "/data/kitchen");
-  EXPECT_EQ(predictor.at("sim_noise"), "vggt");
-  EXPECT_EQ(predictor.at("sim_seed"), 17);
-  EXPECT_FALSE(predictor.contains("model_path"));
+  EXPECT_EQ(o.at("exports").at("output_type"), "TXT");
+  EXPECT_EQ(o.at("sim").at("noise").at("preset"), "vggt");
+  EXPECT_EQ(o.at("sim").at("seed"), 17);
+  EXPECT_EQ(o.at("vggt").at("precision"), "auto");
+  EXPECT_EQ(ToJson(ReconstructOptionsFromJson(o, "report")), o);
 }
 
-TEST(Report, NetworkPredictorAndAutoCamera) {
-  ReconstructOptions options = SimOptions();
-  options.predictor = PredictorKind::kVggt;
-  options.camera_model = CameraModel::kAuto;
-  options.vggt.model_path = "/w/vggt.safetensors";
-  options.vggt.model_config = "/c/vggt.json";
-  options.vggt.device = ComputeDevice::kCpu;
-  options.vggt.precision = Precision::kBf16;
-  options.retrieval_model_path = "/w/salad.ckpt";
-  const json report = json::parse(ReconstructReportJson(options, HandResult()));
-  // Intrinsics the run did not use are not reported as if it did.
-  EXPECT_TRUE(report.at("options").at("intrinsics").is_null());
-  const json& predictor = report.at("options").at("predictor");
-  EXPECT_EQ(predictor.at("kind"), "vggt");
-  EXPECT_EQ(predictor.at("model_path"), "/w/vggt.safetensors");
-  EXPECT_EQ(predictor.at("model_config"), "/c/vggt.json");
-  EXPECT_EQ(predictor.at("device"), "cpu");
-  EXPECT_EQ(predictor.at("precision"), "bf16");
-  EXPECT_EQ(predictor.at("retrieval_model_path"), "/w/salad.ckpt");
-  EXPECT_FALSE(predictor.contains("sim_dataset_path"));
+TEST(Report, ResolvedSettingsAndModelFiles) {
+  ReconstructResult result = HandResult();
+  result.provenance.model_files = {
+      {"vggt_weights", "/w/vggt.safetensors", 5000000000ull, "ab12"},
+      {"salad_weights", "/w/salad.ckpt", 350000000ull, "cd34"}};
+  result.provenance.resolved = {{"vggt.device", "cpu"},
+                                {"vggt.precision", "fp32"}};
+  const json report = json::parse(ReconstructReportJson(SimOptions(), result));
+  const json& files = report.at("model_files");
+  ASSERT_EQ(files.size(), 2u);
+  EXPECT_EQ(files[0].at("role"), "vggt_weights");
+  EXPECT_EQ(files[0].at("path"), "/w/vggt.safetensors");
+  EXPECT_EQ(files[0].at("bytes"), 5000000000ull);
+  EXPECT_EQ(files[0].at("sha256"), "ab12");
+  EXPECT_EQ(files[1].at("role"), "salad_weights");
+  EXPECT_EQ(report.at("resolved"),
+            json({{"vggt.device", "cpu"}, {"vggt.precision", "fp32"}}));
+}
+
+TEST(Report, RecordedRunReadsBackOptionsAndModels) {
+  const std::filesystem::path path =
+      testing::MakeTempDir("recorded_run") / "report.json";
+  ReconstructResult result = HandResult();
+  result.provenance.model_files = {
+      {"vggt_weights", "/w/vggt.safetensors", 12, "ab12"}};
+  WriteReconstructReport(path, SimOptions(), result);
+  const RecordedRun run = ReadRecordedRun(path);
+  EXPECT_EQ(ToJson(run.options), ToJson(SimOptions()));
+  EXPECT_EQ(run.models.source, path.string());
+  ASSERT_EQ(run.models.files.size(), 1u);
+  EXPECT_EQ(run.models.files[0].role, "vggt_weights");
+  EXPECT_EQ(run.models.files[0].path, "/w/vggt.safetensors");
+  EXPECT_EQ(run.models.files[0].bytes, 12u);
+  EXPECT_EQ(run.models.files[0].sha256, "ab12");
+}
+
+TEST(Report, RecordedRunRefusesOtherFiles) {
+  const std::filesystem::path dir = testing::MakeTempDir("recorded_bad");
+  const auto error_of = [&](const std::string& name, const std::string& text) {
+    WriteFileAtomically(dir / name, [&](std::ostream& out) { out << text; });
+    try {
+      ReadRecordedRun(dir / name);
+    } catch (const InputError& error) {
+      return std::string(error.what());
+    }
+    return std::string();
+  };
+  EXPECT_NE(error_of("a.json", "{not json").find("is not JSON"),
+            std::string::npos);
+  EXPECT_NE(error_of("b.json", R"({"format": "vggt-slam-simulate/1"})")
+                .find("has format vggt-slam-simulate/1"),
+            std::string::npos);
+  const std::string unknown = error_of(
+      "c.json",
+      R"({"format": "vggt-slam-reconstruct-report/2", "options": {"x": 1}})");
+  EXPECT_NE(unknown.find("c.json: unknown option 'x'"), std::string::npos)
+      << unknown;
+  EXPECT_THROW(ReadRecordedRun(dir / "missing.json"), InputError);
+}
+
+TEST(Report, SubmapLogLineSaysWhatHappened) {
+  SubmapSummary summary;
+  summary.submap_index = 2;
+  summary.first_keyframe = 16;
+  summary.last_keyframe = 32;
+  summary.num_frames = 17;
+  summary.scale = 1.23456;
+  summary.scale_pixels = "overlap";
+  summary.scale_num_pixels = 900;
+  summary.confidence_threshold = 2.5f;
+  summary.solve.solved = true;
+  summary.solve.iterations = 4;
+  summary.solve.initial_cost = 0.5;
+  summary.solve.final_cost = 1.25e-5;
+  SolveSummary loop_solve;
+  loop_solve.iterations = 7;
+  loop_solve.initial_cost = 3.0;
+  loop_solve.final_cost = 0.01;
+  summary.loop_solves = {loop_solve};
+  LoopAttempt accepted;
+  accepted.query_keyframe = 30;
+  accepted.retrieved_keyframe = 2;
+  accepted.retrieved_submap = 0;
+  accepted.distance = 0.4;
+  accepted.alpha = 0.9;
+  accepted.accepted = true;
+  accepted.outcome = "accepted";
+  EXPECT_EQ(SubmapLogLine(summary, {accepted}, true),
+            "submap 2: keyframes 16-32 (17 frames), scale 1.2346 [overlap, "
+            "900 px], conf > 2.500, LM 4 it, cost 5.00e-01 -> 1.25e-05; loop "
+            "kf 30 -> kf 2 (submap 0, d 0.400) alpha 0.900: accepted (LM 7 it, "
+            "cost 3.00e+00 -> 1.00e-02)");
+  summary.submap_index = 0;
+  summary.from_cache = true;
+  summary.solve.solved = false;
+  EXPECT_EQ(SubmapLogLine(summary, {}, false),
+            "submap 0 (cached): keyframes 16-32 (17 frames), scale - (first), "
+            "conf > 2.500, LM skipped, no retrieval");
+  EXPECT_NE(SubmapLogLine(summary, {}, true).find(", no loop candidate"),
+            std::string::npos);
 }
 
 TEST(Report, CountsAndMemory) {

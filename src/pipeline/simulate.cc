@@ -8,6 +8,7 @@
 
 #include "vggt_slam/backend/reconstruction.h"
 #include "vggt_slam/eval/metrics.h"
+#include "vggt_slam/pipeline/options_json.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
 #include "vggt_slam/util/logging.h"
@@ -55,81 +56,17 @@ void ComputeAte(SimulationResult* result) {
   result->ate_max_m = ate.stats.max;
 }
 
-json NoiseJson(const SimNoiseOptions& noise) {
-  return {{"preset", noise.preset},
-          {"scale_log_sigma", noise.scale_log_sigma},
-          {"focal_log_sigma", noise.focal_log_sigma},
-          {"focal_aspect_log_sigma", noise.focal_aspect_log_sigma},
-          {"rotation_step_sigma_deg", noise.rotation_step_sigma_deg},
-          {"translation_step_sigma", noise.translation_step_sigma},
-          {"focal_frame_log_sigma", noise.focal_frame_log_sigma},
-          {"depth_frame_log_sigma", noise.depth_frame_log_sigma},
-          {"depth_smooth_log_sigma", noise.depth_smooth_log_sigma},
-          {"depth_field_cells_x", noise.depth_field_cells_x},
-          {"depth_field_cells_y", noise.depth_field_cells_y},
-          {"depth_pixel_log_sigma", noise.depth_pixel_log_sigma},
-          {"depth_outlier_fraction", noise.depth_outlier_fraction},
-          {"depth_outlier_log_range", noise.depth_outlier_log_range},
-          {"confidence_peak", noise.confidence_peak},
-          {"confidence_depth_exponent", noise.confidence_depth_exponent},
-          {"confidence_error_log_scale", noise.confidence_error_log_scale}};
-}
-
-json OptionsJson(const SimulateOptions& options, const SimSequence& sequence) {
-  const SubmapSimulatorOptions& sim = options.simulator;
-  const BackendOptions& backend = options.backend;
-  json input = {{"source", sequence.source()}};
-  if (!options.trajectory_path.empty()) {
-    input["trajectory_path"] = options.trajectory_path.string();
-    input["room"] = {{"margin_m", options.room.margin_m},
-                     {"num_interior_boxes", options.room.num_interior_boxes},
-                     {"interior_box_min_m", options.room.interior_box_min_m},
-                     {"interior_box_max_m", options.room.interior_box_max_m},
-                     {"panels_per_wall", options.room.panels_per_wall},
-                     {"panel_max_depth_m", options.room.panel_max_depth_m},
-                     {"camera_clearance_m", options.room.camera_clearance_m},
-                     {"seed", options.room.seed}};
-  } else {
-    input["dataset_path"] = options.dataset_path.string();
-    input["dataset_format"] = DatasetFormatName(options.dataset_format);
-  }
+// What the simulation ran on: the source and the network grid it predicts.
+json InputJson(const SimSequence& sequence) {
   const Eigen::Matrix3d& k = sequence.grid_intrinsics();
-  input["grid"] = {{"width", sequence.grid().width},
-                   {"height", sequence.grid().height},
-                   {"fx", k(0, 0)},
-                   {"fy", k(1, 1)},
-                   {"cx", k(0, 2)},
-                   {"cy", k(1, 2)}};
-  return {{"input", input},
-          {"output_path", options.output_path.string()},
-          {"seed", sim.seed},
-          {"submap_size", sim.submap_size},
-          {"keyframe_rule", KeyframeRuleName(sim.keyframe_rule)},
-          {"motion_keyframes",
-           {{"min_translation_m", sim.motion.min_translation_m},
-            {"min_rotation_deg", sim.motion.min_rotation_deg}}},
-          {"min_disparity_px", sim.disparity.min_disparity_px},
-          {"loop_closures", options.loop_closures},
-          {"loop_search",
-           {{"max_loops_per_submap", sim.loops.max_loops_per_submap},
-            {"max_distance_m", sim.loops.max_distance_m},
-            {"max_angle_deg", sim.loops.max_angle_deg},
-            {"min_view_overlap", sim.loops.min_view_overlap},
-            {"overlap_stride_px", sim.loops.overlap_stride_px}}},
-          {"noise", NoiseJson(sim.noise)},
-          {"backend",
-           {{"alignment", AlignmentMethodName(backend.alignment.method)},
-            {"degenerate_policy",
-             backend.alignment.degenerate_policy == DegeneratePolicy::kError
-                 ? "error"
-                 : "use-estimate"},
-            {"basis", Sl4BasisName(backend.basis)},
-            {"chart", BetweenChartName(backend.chart)},
-            {"sigma", backend.sigma},
-            {"conf_threshold_percent", backend.conf_threshold_percent},
-            {"max_iterations", backend.solver.max_iterations},
-            {"relative_function_tolerance",
-             backend.solver.relative_function_tolerance}}}};
+  return {{"source", sequence.source()},
+          {"grid",
+           {{"width", sequence.grid().width},
+            {"height", sequence.grid().height},
+            {"fx", k(0, 0)},
+            {"fy", k(1, 1)},
+            {"cx", k(0, 2)},
+            {"cy", k(1, 2)}}}};
 }
 
 json ReportJson(const SimulateOptions& options,
@@ -177,7 +114,8 @@ json ReportJson(const SimulateOptions& options,
   for (const SimulatedSubmapRecord& record : result.submaps) {
     total_time += record.backend_time_s;
   }
-  return {{"options", OptionsJson(options, sequence)},
+  return {{"options", ToJson(options)},
+          {"input", InputJson(sequence)},
           {"counts",
            {{"frames", result.num_frames},
             {"skipped_frames", sequence.num_skipped_frames()},

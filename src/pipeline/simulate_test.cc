@@ -222,8 +222,8 @@ TEST(SimulateTest, WritesTrajectoryAndReportAndGuardsTheOutputFolder) {
   const nlohmann::json report = nlohmann::json::parse(in);
   EXPECT_EQ(report["counts"]["keyframes"], result.num_keyframes);
   EXPECT_EQ(report["counts"]["submaps"], result.num_submaps);
-  EXPECT_EQ(report["options"]["noise"]["preset"], "none");
-  EXPECT_EQ(report["options"]["backend"]["alignment"], "calib-scale");
+  EXPECT_EQ(report["options"]["simulator"]["noise"]["preset"], "none");
+  EXPECT_EQ(report["options"]["backend"]["alignment"]["method"], "calib-scale");
   EXPECT_EQ(report["submaps"].size(), result.submaps.size());
   EXPECT_TRUE(report["submaps"][0].contains("backend_time_s"));
   EXPECT_TRUE(report.contains("final_cost"));

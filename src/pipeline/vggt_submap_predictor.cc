@@ -155,6 +155,22 @@ std::string VggtSubmapPredictor::Describe() const {
   return text.str();
 }
 
+const std::filesystem::path& VggtSubmapPredictor::weights_path() const {
+  return predictor_->weights_path();
+}
+
+std::vector<std::pair<std::string, std::string>>
+VggtSubmapPredictor::ResolvedSettings() const {
+  const Precision precision = predictor_->precision();
+  return {{"vggt.device", ComputeDeviceName(predictor_->device())},
+          {"vggt.precision", PrecisionName(precision)},
+          {"vggt.heads_precision",
+           predictor_->heads_in_compute_precision()
+               ? PrecisionName(precision)
+               : PrecisionName(Precision::kFp32)},
+          {"vggt.model_config", predictor_->config().name}};
+}
+
 SubmapPrediction VggtSubmapPredictor::PredictSubmap(
     const std::vector<const KeyframeImage*>& frames,
     int submap_index,

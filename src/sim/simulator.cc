@@ -104,6 +104,17 @@ const char* KeyframeRuleName(KeyframeRule rule) {
   VGGT_SLAM_CHECK(false, "unhandled keyframe rule");
 }
 
+KeyframeRule ParseKeyframeRule(const std::string& name) {
+  for (KeyframeRule rule : {KeyframeRule::kAuto,
+                            KeyframeRule::kDisparity,
+                            KeyframeRule::kMotion,
+                            KeyframeRule::kAll}) {
+    if (name == KeyframeRuleName(rule)) return rule;
+  }
+  VGGT_SLAM_THROW_INPUT("unknown keyframe rule '"
+                        << name << "'; valid: auto, disparity, motion, all");
+}
+
 bool MotionKeyframeOptions::Check(std::string* why) const {
   VGGT_SLAM_CHECK_OPTION(min_translation_m > 0.0, min_translation_m, "> 0");
   VGGT_SLAM_CHECK_OPTION(min_rotation_deg > 0.0, min_rotation_deg, "> 0");

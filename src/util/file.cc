@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <sstream>
 #include <system_error>
 
 #include "vggt_slam/util/error.h"
@@ -27,8 +28,8 @@ void WriteFileAtomically(const fs::path& path,
   const fs::path temp = TemporarySibling(path);
   try {
     {
-      std::ofstream out(temp, binary ? std::ios::binary | std::ios::trunc
-                                     : std::ios::trunc);
+      std::ofstream out(
+          temp, binary ? std::ios::binary | std::ios::trunc : std::ios::trunc);
       if (!out) {
         VGGT_SLAM_THROW_INPUT("cannot write " << path.string()
                                               << ": the folder does not exist "
@@ -68,6 +69,22 @@ std::vector<std::string> ReadLines(const fs::path& path) {
   return lines;
 }
 
+std::string ReadTextFile(const fs::path& path) {
+  RequireFile(path, "file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) VGGT_SLAM_THROW_INPUT("cannot open " << path.string());
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) VGGT_SLAM_THROW_INPUT("cannot read " << path.string());
+  return text.str();
+}
+
+size_t FileSizeOrZero(const fs::path& path) {
+  std::error_code error;
+  const auto size = fs::file_size(path, error);
+  return error ? 0 : static_cast<size_t>(size);
+}
+
 void RequireFile(const fs::path& path, const std::string& what) {
   std::error_code error;
   if (!fs::exists(path, error)) {
@@ -83,9 +100,8 @@ void CreateWritableDirectory(const fs::path& path) {
   std::error_code error;
   fs::create_directories(path, error);
   if (error || !fs::is_directory(path)) {
-    VGGT_SLAM_THROW_INPUT("cannot create output folder " << path.string()
-                                                         << ": "
-                                                         << error.message());
+    VGGT_SLAM_THROW_INPUT("cannot create output folder "
+                          << path.string() << ": " << error.message());
   }
   if (::access(path.c_str(), W_OK) != 0) {
     VGGT_SLAM_THROW_INPUT("output folder " << path.string()

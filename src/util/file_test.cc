@@ -17,8 +17,8 @@ TEST(WriteFileAtomically, WritesAndLeavesNoTemporary) {
   const fs::path path = dir / "out.txt";
   WriteFileAtomically(path, [](std::ostream& out) { out << "hello\n"; });
   EXPECT_EQ(ReadLines(path), std::vector<std::string>{"hello"});
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()),
-            1);
+  EXPECT_EQ(
+      std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
 }
 
 TEST(WriteFileAtomically, FailureKeepsThePreviousFile) {
@@ -32,8 +32,8 @@ TEST(WriteFileAtomically, FailureKeepsThePreviousFile) {
                                    }),
                std::runtime_error);
   EXPECT_EQ(ReadLines(path), std::vector<std::string>{"old"});
-  EXPECT_EQ(std::distance(fs::directory_iterator(dir), fs::directory_iterator()),
-            1);
+  EXPECT_EQ(
+      std::distance(fs::directory_iterator(dir), fs::directory_iterator()), 1);
 }
 
 TEST(WriteFileAtomically, MissingFolderIsAnInputError) {
@@ -45,6 +45,17 @@ TEST(WriteFileAtomically, MissingFolderIsAnInputError) {
     EXPECT_NE(std::string(error.what()).find("/nonexistent_dir_xyz/out.txt"),
               std::string::npos);
   }
+}
+
+TEST(ReadTextFile, KeepsBytesAndNewlinesExactly) {
+  const fs::path path = testing::MakeTempDir("read_text") / "a.json";
+  const std::string text = "{\"a\": 1}\r\n\n\xc3\xa9";
+  WriteFileAtomically(
+      path, [&](std::ostream& out) { out << text; }, true);
+  EXPECT_EQ(ReadTextFile(path), text);
+  EXPECT_EQ(FileSizeOrZero(path), text.size());
+  EXPECT_THROW(ReadTextFile(path.parent_path() / "missing.json"), InputError);
+  EXPECT_EQ(FileSizeOrZero(path.parent_path() / "missing.json"), 0u);
 }
 
 TEST(RequireFile, NamesTheMissingFile) {

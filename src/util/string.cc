@@ -4,8 +4,28 @@
 #include <cctype>
 #include <charconv>
 #include <cmath>
+#include <sstream>
 
 namespace vggt_slam {
+namespace {
+
+std::string Format(double value, int digits, std::ios_base::fmtflags notation) {
+  std::ostringstream text;
+  text.setf(notation, std::ios_base::floatfield);
+  text.precision(digits);
+  text << value;
+  return text.str();
+}
+
+}  // namespace
+
+std::string FormatFixed(double value, int digits) {
+  return Format(value, digits, std::ios_base::fixed);
+}
+
+std::string FormatScientific(double value, int digits) {
+  return Format(value, digits, std::ios_base::scientific);
+}
 namespace {
 bool IsFieldSeparator(char c) {
   return c == ' ' || c == '\t' || c == ',' || c == '\r' || c == '\n';
@@ -58,9 +78,10 @@ bool EndsWith(std::string_view text, std::string_view suffix) {
 
 std::string ToLower(std::string_view text) {
   std::string lower(text);
-  std::transform(lower.begin(), lower.end(), lower.begin(), [](unsigned char c) {
-    return static_cast<char>(std::tolower(c));
-  });
+  std::transform(
+      lower.begin(), lower.end(), lower.begin(), [](unsigned char c) {
+        return static_cast<char>(std::tolower(c));
+      });
   return lower;
 }
 

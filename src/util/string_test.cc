@@ -50,5 +50,16 @@ TEST(Trim, RemovesSurroundingWhitespace) {
   EXPECT_TRUE(EndsWith("a.png", ".png"));
 }
 
+TEST(FormatFixed, RoundsToTheGivenDecimals) {
+  EXPECT_EQ(FormatFixed(0.8499, 3), "0.850");
+  EXPECT_EQ(FormatFixed(12.0, 1), "12.0");
+  EXPECT_EQ(FormatFixed(-0.04, 1), "-0.0");
+}
+
+TEST(FormatScientific, KeepsTheMantissaDecimals) {
+  EXPECT_EQ(FormatScientific(1.25e-5, 2), "1.25e-05");
+  EXPECT_EQ(FormatScientific(123456.0, 2), "1.23e+05");
+}
+
 }  // namespace
 }  // namespace vggt_slam

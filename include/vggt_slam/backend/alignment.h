@@ -46,6 +46,10 @@ enum class DegeneratePolicy {
   kUseEstimate,  // keep the least-squares estimate, as VGGT-SLAM 1.0 would,
                  // and flag the edge; it still throws when det <= 0
 };
+// "error", "use-estimate".
+const char* DegeneratePolicyName(DegeneratePolicy policy);
+// Inverse of DegeneratePolicyName; throws InputError listing the valid names.
+DegeneratePolicy ParseDegeneratePolicy(const std::string& name);
 
 struct AlignmentOptions {
   // Inter-edge measurement method.

@@ -45,4 +45,14 @@ std::vector<Eigen::Vector3d> WorldPoints(
     int stride = 1,
     std::vector<std::array<uint8_t, 3>>* colors = nullptr);
 
+// The depth map that reproduces the back end's points with the recovered
+// camera: for each pixel, the z in `world_from_cam`'s camera of its world
+// point X_w = H [D K^-1 (u, v, 1); 1] (METHOD.md §6), so that an export built
+// from (camera, depth) holds exactly the points WorldPoints gives. 0 where
+// the prediction has no depth or the point is at infinity or behind the
+// camera.
+ImageF DepthInRecoveredCamera(const Eigen::Matrix4d& world_from_node,
+                              const FramePrediction& frame,
+                              const Rigid3d& world_from_cam);
+
 }  // namespace vggt_slam

@@ -54,6 +54,8 @@ enum class JacobianMode {
   kAutoDiff,  // Ceres' automatic differentiation: a slow reference kept for
               // the benchmark's comparison (first-order chart only)
 };
+// "analytic", "autodiff".
+const char* JacobianModeName(JacobianMode mode);
 
 // Levenberg-Marquardt settings, mirroring GTSAM's LevenbergMarquardtParams
 // defaults, which the authors used.

@@ -16,15 +16,15 @@
 
 namespace vggt_slam {
 
-enum class AlignmentMethod { kSim3, kSe3, kNone };
+enum class TrajectoryAlignment { kSim3, kSe3, kNone };
 enum class AssociationMethod { kEvo, kTum };
 enum class RpeUnit { kFrames, kMeters };
 
 // Name parsers (throw InputError listing the valid names) and their inverses.
-AlignmentMethod ParseAlignmentMethod(const std::string& name);
+TrajectoryAlignment ParseTrajectoryAlignment(const std::string& name);
 AssociationMethod ParseAssociationMethod(const std::string& name);
 RpeUnit ParseRpeUnit(const std::string& name);
-std::string AlignmentMethodName(AlignmentMethod method);
+std::string TrajectoryAlignmentName(TrajectoryAlignment method);
 std::string AssociationMethodName(AssociationMethod method);
 std::string RpeUnitName(RpeUnit unit);
 
@@ -38,7 +38,7 @@ struct EvaluationOptions {
   std::optional<TrajectoryFormat> groundtruth_format;
   // Umeyama alignment of the estimate onto the ground truth (VGGT-SLAM's
   // evaluation uses Sim(3), evo's -as).
-  AlignmentMethod alignment = AlignmentMethod::kSim3;
+  TrajectoryAlignment alignment = TrajectoryAlignment::kSim3;
   // Timestamp association rule: evo's (default) or TUM's associate.py.
   AssociationMethod association = AssociationMethod::kEvo;
   // Largest accepted |dt| in seconds; unset: 0.01 for evo, 0.02 for tum.
@@ -71,7 +71,7 @@ struct EvaluationResult {
   size_t estimate_poses = 0;
   Association association;
   // Applied alignment, mapping estimate world coordinates onto the ground
-  // truth's (identity for AlignmentMethod::kNone).
+  // truth's (identity for TrajectoryAlignment::kNone).
   Sim3d groundtruth_from_estimate;
   // The Sim(3) Umeyama scale estimate -> ground truth whatever alignment was
   // applied (NaN when the positions are degenerate and alignment is none).

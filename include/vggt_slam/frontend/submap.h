@@ -55,4 +55,12 @@ float ConfidenceThreshold(const SubmapPrediction& submap, double percent);
 // Point of pixel (u, v) in the frame's own camera: D(v, u) K^-1 [u v 1]^T.
 Eigen::Vector3d PointInCamera(const FramePrediction& frame, int u, int v);
 
+// Cleans a prediction in place so that nothing non-finite or degenerate
+// reaches the back end: a non-finite depth or confidence becomes 0 (a pixel
+// never used), a non-finite or non-positive focal length the grid width, a
+// non-finite pose the previous frame's (frame 0: the identity). Appends one
+// line per repair kind to `fallbacks`.
+void RepairPrediction(SubmapPrediction* submap,
+                      std::vector<std::string>* fallbacks);
+
 }  // namespace vggt_slam

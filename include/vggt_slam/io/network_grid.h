@@ -61,4 +61,12 @@ std::array<double, 4> PinholeAtOriginalResolution(
 Eigen::Matrix3d IntrinsicsOnGrid(const NetworkGridMapping& mapping,
                                  const std::array<double, 4>& pinhole);
 
+// --intrinsics on the network grid of a frame: from original pixels (COLMAP
+// convention) to grid pixels with centres at integers (IntrinsicsOnGrid).
+Eigen::Matrix3d KnownIntrinsicsOnGrid(const std::array<double, 4>& intrinsics,
+                                      int original_width,
+                                      int original_height,
+                                      int grid_width,
+                                      int grid_height);
+
 }  // namespace vggt_slam

@@ -21,11 +21,13 @@
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
 #include "vggt_slam/frontend/retrieval.h"
 #include "vggt_slam/frontend/submap.h"
+#include "vggt_slam/pipeline/model_files.h"
 
 namespace vggt_slam {
 
@@ -93,5 +95,36 @@ SubmapRecord ReadSubmapRecord(const std::filesystem::path& path);
 
 // Frame `frame` of the regular prediction of a cached submap, read alone.
 FramePrediction ReadCachedFrame(const std::filesystem::path& path, int frame);
+
+// --- The run manifest, OUT/cache/run.json ----------------------------------
+// It holds the fingerprint of the run that made the cache: every option that
+// changes a cached submap (options_json.h, less the input and output folders,
+// the exports, resume and the thread count), the names of the input images,
+// the model files by content, and the predictor and retrieval as resolved. A
+// run resumes only from a cache with the same fingerprint.
+
+struct ReconstructOptions;
+
+nlohmann::json RunFingerprint(const ReconstructOptions& options,
+                              const std::vector<std::string>& image_names,
+                              const std::vector<ModelFile>& model_files,
+                              const std::string& predictor,
+                              const std::string& retrieval);
+
+// Starts a cache: writes run.json with the fingerprint atomically.
+void WriteRunManifest(const std::filesystem::path& cache_dir,
+                      const nlohmann::json& fingerprint);
+
+bool HasRunManifest(const std::filesystem::path& cache_dir);
+
+// Throws InputError "cannot resume the run in OUTPUT: KEY (cached run: A,
+// now: B) differs; ..." naming the first differing setting, or saying the
+// manifest is unreadable or from another version.
+void CheckRunManifest(const std::filesystem::path& cache_dir,
+                      const nlohmann::json& fingerprint,
+                      const std::filesystem::path& output);
+
+// The number of consecutive submap files from submap 0 on.
+int CountCachedSubmaps(const std::filesystem::path& cache_dir);
 
 }  // namespace vggt_slam

@@ -12,6 +12,7 @@
 #include <array>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vggt_slam/backend/submap_graph.h"
@@ -23,6 +24,7 @@
 #include "vggt_slam/nn/vggt.h"
 #include "vggt_slam/pipeline/cache.h"
 #include "vggt_slam/pipeline/image_input.h"
+#include "vggt_slam/pipeline/model_files.h"
 #include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/pipeline/sim_predictor.h"
 
@@ -132,11 +134,28 @@ struct SubmapSummary {
   size_t cache_bytes = 0;  // its cache file
 };
 
+// Where a run's result came from beyond its options.
+struct RunProvenance {
+  // The model files, by content (model_files.h).
+  std::vector<ModelFile> model_files;
+  // What the options leave to the machine, as resolved: "auto" device and
+  // precisions, the default config and weights; (key, value) in order.
+  std::vector<std::pair<std::string, std::string>> resolved;
+};
+
+// The model files of an earlier run (`--options_from`): a rerun refuses a
+// file with other content, naming `source`.
+struct RecordedModels {
+  std::string source;
+  std::vector<ModelFile> files;
+};
+
 struct ReconstructResult {
   std::string predictor;  // Describe() of the predictor
   std::string retrieval;  // of the descriptor extractor, or why it is off
-  int num_listed = 0;     // images found before stride and count limit
-  int num_images = 0;     // images to read
+  RunProvenance provenance;
+  int num_listed = 0;  // images found before stride and count limit
+  int num_images = 0;  // images to read
   int num_non_images = 0;
   std::vector<std::string> unreadable;  // "file: reason"
   int num_frames_read = 0;              // decoded successfully (this run)
@@ -157,32 +176,20 @@ struct ReconstructResult {
   size_t cache_bytes = 0;  // all cache files
 };
 
-// Cleans a prediction in place so that nothing non-finite or degenerate
-// reaches the back end: a non-finite depth or confidence becomes 0 (a pixel
-// never used), a non-finite or non-positive focal length the grid width, a
-// non-finite pose the previous frame's (frame 0: the identity). Appends one
-// line per repair kind to `fallbacks`.
-void RepairPrediction(SubmapPrediction* submap,
-                      std::vector<std::string>* fallbacks);
-
-// --intrinsics on the network grid of a frame: from original pixels (COLMAP
-// convention) to grid pixels with centres at integers (io/network_grid.h).
-Eigen::Matrix3d KnownIntrinsicsOnGrid(const std::array<double, 4>& intrinsics,
-                                      int original_width,
-                                      int original_height,
-                                      int grid_width,
-                                      int grid_height);
-
 // Runs everything with the predictor and retrieval the options name, writes
 // the outputs and OUT/report.json. Throws InputError (one line naming the
 // file or option) for bad input.
-ReconstructResult Reconstruct(const ReconstructOptions& options);
+// With `recorded`, refuses (InputError) model files whose content differs
+// from the recorded ones.
+ReconstructResult Reconstruct(const ReconstructOptions& options,
+                              const RecordedModels* recorded = nullptr);
 
 // The same with a given predictor and optional descriptor extractor (nullptr:
 // no loop closure); `retrieval_note` is reported when extractor is null.
 ReconstructResult RunReconstruction(const ReconstructOptions& options,
                                     SubmapPredictor& predictor,
                                     DescriptorExtractor* extractor,
-                                    const std::string& retrieval_note);
+                                    const std::string& retrieval_note,
+                                    const RunProvenance& provenance = {});
 
 }  // namespace vggt_slam

@@ -14,6 +14,7 @@
 #include <filesystem>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "vggt_slam/frontend/submap_predictor.h"
@@ -40,6 +41,12 @@ class VggtSubmapPredictor : public SubmapPredictor {
                        double match_threshold);
 
   std::string Describe() const override;
+  // The checkpoint loaded (the config's default when none was given).
+  const std::filesystem::path& weights_path() const;
+  // The settings "auto" left to the machine, as resolved: vggt.device,
+  // vggt.precision, vggt.heads_precision (fp32 or the precision) and
+  // vggt.model_config (the config's name).
+  std::vector<std::pair<std::string, std::string>> ResolvedSettings() const;
   SubmapPrediction PredictSubmap(
       const std::vector<const KeyframeImage*>& frames,
       int submap_index,

@@ -31,6 +31,8 @@ enum class KeyframeRule {
   kAll,        // every frame
 };
 const char* KeyframeRuleName(KeyframeRule rule);
+// Inverse of KeyframeRuleName; throws InputError listing the valid names.
+KeyframeRule ParseKeyframeRule(const std::string& name);
 
 // The motion rule: a frame becomes a keyframe when it has moved or turned
 // this much relative to the last keyframe. The defaults approximate the 50 px

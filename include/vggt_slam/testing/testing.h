@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <string>
 
+#include "vggt_slam/util/error.h"
+
 namespace vggt_slam::testing {
 
 // The shared data folder: $VGGT_SLAM_SHARED_DIR, else ../shared beside the
@@ -34,5 +36,20 @@ struct CommandResult {
   std::string err;
 };
 CommandResult RunCommand(const std::string& command);
+
+// What the InputError thrown by `call` says; "" when it throws none.
+template <class Call>
+std::string InputErrorOf(Call call) {
+  try {
+    call();
+  } catch (const InputError& error) {
+    return error.what();
+  }
+  return "";
+}
+
+inline bool Contains(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
 
 }  // namespace vggt_slam::testing

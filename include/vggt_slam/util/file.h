@@ -22,6 +22,13 @@ void WriteFileAtomically(const std::filesystem::path& path,
 // Throws InputError naming the file when it cannot be opened.
 std::vector<std::string> ReadLines(const std::filesystem::path& path);
 
+// The whole file as one string; throws InputError naming it when unreadable.
+std::string ReadTextFile(const std::filesystem::path& path);
+
+// The file's size in bytes, 0 when it does not exist or cannot be read
+// (sizes in reports, never a decision).
+size_t FileSizeOrZero(const std::filesystem::path& path);
+
 // Throws InputError naming the path when it is not an existing regular file.
 void RequireFile(const std::filesystem::path& path, const std::string& what);
 

@@ -28,4 +28,9 @@ std::optional<long long> ParseInt(std::string_view text);
 // "1305031102.175304.png" or 12 for "frame_0012.jpg". nullopt if none.
 std::optional<double> LastNumberInName(std::string_view file_name);
 
+// `value` with `digits` decimals ("0.850") or in scientific notation with
+// `digits` decimals of the mantissa ("1.25e-05"), for log lines.
+std::string FormatFixed(double value, int digits);
+std::string FormatScientific(double value, int digits);
+
 }  // namespace vggt_slam
