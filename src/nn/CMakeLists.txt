@@ -1,8 +1,32 @@
-# Module nn: VGGT and SALAD (sharing one DINOv2 ViT) in libtorch.
+# Module nn: VGGT and SALAD (sharing one DINOv2 ViT) and PE-Core CLIP in
+# libtorch.
 # libtorch stays private: the public headers in include/vggt_slam/nn use plain
 # C++ types only. Only layers.cc, vit.cc, vggt_model.cc, weights.cc,
 # torch_device.cc, vggt.cc, salad_model.cc and salad.cc include ATen (each
 # costs a slow compile; keep that list short).
+# PE-Core and its CLIP tokenizer need ICU (Unicode properties, case mapping,
+# normalisation) and zlib (the gzipped BPE vocabulary). An nn-only build on a
+# bare machine may lack them; it then leaves PE-Core out.
+set(nn_pe_core_sources)
+set(nn_pe_core_deps)
+if(VGGT_SLAM_NN_ONLY)
+  find_package(ICU COMPONENTS uc)
+  find_package(ZLIB)
+else()
+  find_package(ICU REQUIRED COMPONENTS uc)
+  find_package(ZLIB REQUIRED)
+endif()
+# Internal cache entry: benchmarks/ reads it too.
+if(ICU_FOUND AND ZLIB_FOUND)
+  set(VGGT_SLAM_WITH_PE_CORE ON CACHE INTERNAL "nn has PE-Core")
+  set(nn_pe_core_sources html_unescape.cc clip_tokenizer.cc pe_core_config.cc
+      pe_core_model.cc pe_core.cc)
+  set(nn_pe_core_deps ICU::uc ZLIB::ZLIB)
+else()
+  set(VGGT_SLAM_WITH_PE_CORE OFF CACHE INTERNAL "nn has PE-Core")
+  message(STATUS "vggt-slam: no ICU or zlib; nn is built without PE-Core")
+endif()
+
 vggt_slam_add_library(nn
   SOURCES
     config_json.cc
@@ -21,8 +45,14 @@ vggt_slam_add_library(nn
     vggt.cc
     salad_model.cc
     salad.cc
+    ${nn_pe_core_sources}
   PUBLIC_DEPS vggt_slam::util vggt_slam::tensorio
-  PRIVATE_DEPS torch nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS torch nlohmann_json::nlohmann_json ${nn_pe_core_deps})
+if(VGGT_SLAM_WITH_PE_CORE)
+  # The vocabulary shipped in models/clip (DefaultClipVocabPath()).
+  set_source_files_properties(clip_tokenizer.cc PROPERTIES COMPILE_DEFINITIONS
+    "VGGT_SLAM_CLIP_VOCAB_DEFAULT=\"${PROJECT_SOURCE_DIR}/models/clip/bpe_simple_vocab_16e6.txt.gz\"")
+endif()
 if(TORCH_CUDA_LIBRARIES)
   target_compile_definitions(vggt_slam_nn PRIVATE VGGT_SLAM_WITH_CUDA=1)
 endif()
@@ -62,4 +92,17 @@ vggt_slam_add_test(nn_salad_model_test SOURCES salad_model_test.cc
 if(NOT VGGT_SLAM_NN_ONLY)
   vggt_slam_add_test(nn_salad_test SOURCES salad_test.cc
     DEPS vggt_slam::nn vggt_slam::io LABELS parity)
+endif()
+
+if(VGGT_SLAM_WITH_PE_CORE)
+  vggt_slam_add_test(nn_html_unescape_test SOURCES html_unescape_test.cc
+    DEPS vggt_slam::nn LABELS unit)
+  vggt_slam_add_test(nn_clip_tokenizer_test SOURCES clip_tokenizer_test.cc
+    DEPS vggt_slam::nn vggt_slam::tensorio LABELS unit parity)
+  vggt_slam_add_test(nn_pe_core_config_test SOURCES pe_core_config_test.cc
+    DEPS vggt_slam::nn nlohmann_json::nlohmann_json LABELS unit)
+  vggt_slam_add_test(nn_pe_core_model_test SOURCES pe_core_model_test.cc
+    DEPS vggt_slam::nn torch nlohmann_json::nlohmann_json LABELS parity)
+  vggt_slam_add_test(nn_pe_core_test SOURCES pe_core_test.cc
+    DEPS vggt_slam::nn vggt_slam::tensorio LABELS parity)
 endif()

@@ -1,23 +1,20 @@
-// SALAD's input transform (salad.h SaladPreprocess); no libtorch needed.
+// The bilinear torchvision transform (preprocess.h BilinearNormalizedBatch)
+// and SALAD's use of it; no libtorch needed.
 #include "vggt_slam/nn/salad.h"
 #include "vggt_slam/util/error.h"
 
 namespace vggt_slam {
-namespace {
 
-// torchvision's ImageNet statistics, as float32 like T.Normalize holds them.
-constexpr float kMean[3] = {0.485f, 0.456f, 0.406f};
-constexpr float kStd[3] = {0.229f, 0.224f, 0.225f};
-
-}  // namespace
-
-ImageBatch SaladPreprocess(const std::vector<ImageU8>& images,
-                           int height,
-                           int width) {
-  if (images.empty()) VGGT_SLAM_THROW_INPUT("no images to describe");
+ImageBatch BilinearNormalizedBatch(const std::vector<ImageU8>& images,
+                                   int height,
+                                   int width,
+                                   const std::array<float, 3>& mean,
+                                   const std::array<float, 3>& std,
+                                   const std::string& model) {
+  if (images.empty()) VGGT_SLAM_THROW_INPUT(model << ": no images to embed");
   if (height <= 0 || width <= 0) {
-    VGGT_SLAM_THROW_INPUT("SALAD input size " << width << "x" << height
-                                              << " must be positive");
+    VGGT_SLAM_THROW_INPUT(model << " input size " << width << "x" << height
+                                << " must be positive");
   }
   ImageBatch batch;
   batch.num_images = static_cast<int>(images.size());
@@ -34,11 +31,23 @@ ImageBatch SaladPreprocess(const std::vector<ImageU8>& images,
         // ToTensor (float32 / 255), then (x - mean) / std, in that order.
         const float value =
             static_cast<float>(resized.pixels[i * 3 + c]) / 255.0f;
-        frame[c * plane + i] = (value - kMean[c]) / kStd[c];
+        frame[c * plane + i] = (value - mean[c]) / std[c];
       }
     }
   }
   return batch;
+}
+
+ImageBatch SaladPreprocess(const std::vector<ImageU8>& images,
+                           int height,
+                           int width) {
+  // torchvision's ImageNet statistics, as float32 like T.Normalize holds them.
+  return BilinearNormalizedBatch(images,
+                                 height,
+                                 width,
+                                 {0.485f, 0.456f, 0.406f},
+                                 {0.229f, 0.224f, 0.225f},
+                                 "SALAD");
 }
 
 }  // namespace vggt_slam

@@ -104,4 +104,21 @@ inline at::Tensor ScaledDotProductAttention(const at::Tensor& q,
 #endif
 }
 
+// softmax(q k^T / sqrt(head_dim) + mask) v with an additive (Nq, Nk) mask in
+// q's dtype (the text tower's causal mask: short sequences, so the explicit
+// form needs no chunking).
+inline at::Tensor MaskedScaledDotProductAttention(const at::Tensor& q,
+                                                  const at::Tensor& k,
+                                                  const at::Tensor& v,
+                                                  const at::Tensor& mask) {
+#if TORCH_VERSION_MAJOR >= 2
+  return at::scaled_dot_product_attention(q, k, v, mask);
+#else
+  WarnExplicitAttentionOnce();
+  const double scale = std::pow(static_cast<double>(q.size(-1)), -0.5);
+  return at::matmul(
+      at::softmax(at::matmul(q * scale, k.transpose(-2, -1)) + mask, -1), v);
+#endif
+}
+
 }  // namespace vggt_slam::nn

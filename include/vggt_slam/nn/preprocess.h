@@ -7,6 +7,7 @@
 // with white to the largest.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <string>
 #include <vector>
@@ -64,5 +65,18 @@ ImageBatch PreprocessImage(const ImageU8& image,
 // empty list or empty images.
 ImageBatch PreprocessImages(const std::vector<ImageU8>& images,
                             const PreprocessOptions& options = {});
+
+// The torchvision transform shared by SALAD and PE-Core: Pillow's
+// convert("RGB") (alpha dropped, gray replicated), Pillow BILINEAR resize to
+// exactly width x height (aspect ratio not kept), ToTensor (float32 / 255),
+// then (x - mean) / std per channel in float32, as T.Normalize. `model`
+// names the caller in errors. Throws InputError for an empty list, an empty
+// image or a non-positive size.
+ImageBatch BilinearNormalizedBatch(const std::vector<ImageU8>& images,
+                                   int height,
+                                   int width,
+                                   const std::array<float, 3>& mean,
+                                   const std::array<float, 3>& std,
+                                   const std::string& model);
 
 }  // namespace vggt_slam
