@@ -64,7 +64,7 @@ TEST_P(PeVisionParityTest, MatchesReferenceIntermediates) {
   PeVisionDebug debug;
   const at::Tensor features =
       TinyModel().vision()(FixtureTensor(Io(), p + "input"), &debug);
-  // README: measured <= 1.2e-6 for every tensor (fp32 on this CPU).
+  // README: measured <= 6e-7 (libtorch 2.11) and <= 2.2e-6 (1.13).
   ExpectClose(p + "patch_embed", debug.patch_embed, 1e-5);
   ExpectClose(p + "pos_embed", debug.pos_embed, 1e-6);
   ExpectClose(p + "block0_out", debug.block0_out, 1e-5);

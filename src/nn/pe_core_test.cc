@@ -130,7 +130,7 @@ TEST_P(PeCoreEncoderTest, EmbeddingsMatchTheReference) {
   std::cout << "  " << GetParam()
             << ": image embeddings max abs error = " << image_error << ", text "
             << text_error << "\n";
-  EXPECT_LT(image_error, 1e-6);  // README: measured <= 2.4e-7
+  EXPECT_LT(image_error, 1e-6);  // README: measured <= 2.0e-7
   EXPECT_LT(text_error, 1e-6);
   for (const auto& row : images) {
     double norm = 0;
