@@ -19,7 +19,7 @@ packages=(
   build-essential cmake pkg-config python3-venv
   libeigen3-dev libceres-dev libsuitesparse-dev
   libopencv-dev libopenimageio-dev python3-imath openimageio-tools libflann-dev liblz4-dev
-  libtorch-dev nlohmann-json3-dev libcli11-dev libzip-dev libpng-dev
+  libtorch-dev nlohmann-json3-dev libcli11-dev libzip-dev libpng-dev libjpeg-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   colmap python3-open3d
 )

@@ -14,5 +14,5 @@ vggt_slam_add_library(frontend
   PRIVATE_DEPS opencv_imgproc opencv_video flann::flann_cpp)
 
 vggt_slam_add_test(frontend_submap_test SOURCES submap_test.cc DEPS vggt_slam::frontend_types LABELS unit)
-vggt_slam_add_test(frontend_keyframes_test SOURCES keyframes_test.cc DEPS vggt_slam::frontend opencv_imgcodecs opencv_imgproc LABELS unit)
+vggt_slam_add_test(frontend_keyframes_test SOURCES keyframes_test.cc DEPS vggt_slam::frontend vggt_slam::io opencv_imgproc LABELS unit)
 vggt_slam_add_test(frontend_retrieval_test SOURCES retrieval_test.cc DEPS vggt_slam::frontend LABELS unit)

@@ -35,16 +35,32 @@ KeyframeSelector::KeyframeSelector(const KeyframeSelectorOptions& options)
 }
 
 void KeyframeSelector::MakeKeyframe(const cv::Mat& gray) {
-  keyframe_gray_ = gray.clone();
+  keyframe_size_ = gray.size();
   keyframe_corners_.clear();
-  cv::goodFeaturesToTrack(keyframe_gray_,
+  cv::goodFeaturesToTrack(gray,
                           keyframe_corners_,
                           options_.max_corners,
                           options_.corner_quality,
                           options_.corner_min_distance_px,
                           cv::noArray(),
                           options_.corner_block_size);
+  // Every later frame tracks from this keyframe: building its pyramid and
+  // Scharr derivatives once gives calcOpticalFlowPyrLK what it would
+  // otherwise rebuild from the image on every call (the same values: its
+  // own internal pyramid uses these borders). Copied, not a view of `gray`.
+  cv::buildOpticalFlowPyramid(gray,
+                              keyframe_pyramid_,
+                              LkWindow(),
+                              options_.lk_max_level,
+                              /*withDerivatives=*/true,
+                              cv::BORDER_REFLECT_101,
+                              cv::BORDER_CONSTANT,
+                              /*tryReuseInputImage=*/false);
   ++num_keyframes_;
+}
+
+cv::Size KeyframeSelector::LkWindow() const {
+  return cv::Size(options_.lk_window_px, options_.lk_window_px);
 }
 
 KeyframeDecision KeyframeSelector::Process(const cv::Mat& gray) {
@@ -56,39 +72,41 @@ KeyframeDecision KeyframeSelector::Process(const cv::Mat& gray) {
   }
   ++num_frames_;
   KeyframeDecision decision;
-  if (keyframe_gray_.empty()) {
+  if (keyframe_pyramid_.empty()) {
     MakeKeyframe(gray);
     decision.is_keyframe = true;
     decision.reason = "first frame";
     return decision;
   }
-  if (gray.size() != keyframe_gray_.size()) {
+  if (gray.size() != keyframe_size_) {
     VGGT_SLAM_THROW_INPUT("keyframe selection, frame "
                           << frame << ": size " << gray.cols << "x" << gray.rows
                           << " differs from the keyframe's "
-                          << keyframe_gray_.cols << "x" << keyframe_gray_.rows);
+                          << keyframe_size_.width << "x"
+                          << keyframe_size_.height);
   }
   if (!keyframe_corners_.empty()) {
-    std::vector<cv::Point2f> tracked;
-    std::vector<uchar> status;
-    std::vector<float> error;
+    // The buffers are members so that their memory is reused frame after
+    // frame; the frame's pyramid may view `gray` (used only in this call).
+    cv::buildOpticalFlowPyramid(
+        gray, frame_pyramid_, LkWindow(), options_.lk_max_level, false);
     cv::calcOpticalFlowPyrLK(
-        keyframe_gray_,
-        gray,
+        keyframe_pyramid_,
+        frame_pyramid_,
         keyframe_corners_,
-        tracked,
-        status,
-        error,
-        cv::Size(options_.lk_window_px, options_.lk_window_px),
+        tracked_,
+        status_,
+        error_,
+        LkWindow(),
         options_.lk_max_level,
         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
                          options_.lk_max_iterations,
                          options_.lk_epsilon));
     double disparity_sum = 0.0;
-    for (size_t i = 0; i < status.size(); ++i) {
-      if (status[i] == 0) continue;
+    for (size_t i = 0; i < status_.size(); ++i) {
+      if (status_[i] == 0) continue;
       ++decision.num_tracked;
-      disparity_sum += cv::norm(tracked[i] - keyframe_corners_[i]);
+      disparity_sum += cv::norm(tracked_[i] - keyframe_corners_[i]);
     }
     if (decision.num_tracked > 0) {
       decision.mean_disparity_px = disparity_sum / decision.num_tracked;

@@ -2,9 +2,14 @@
 
 #include <gtest/gtest.h>
 
-#include <opencv2/imgcodecs.hpp>
+#include <fstream>
+#include <memory>
 #include <opencv2/imgproc.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
 
+#include "vggt_slam/io/image.h"
 #include "vggt_slam/testing/testing.h"
 #include "vggt_slam/util/error.h"
 
@@ -106,34 +111,68 @@ TEST(KeyframeSelectorTest, RejectsBadOptions) {
   EXPECT_THROW(KeyframeSelector{options}, InputError);
 }
 
-TEST(KeyframeSelectorTest, RealSequenceKeyframesAreSpacedByDisparity) {
-  // 7-Scenes redkitchen, the first 60 frames (30 Hz hand-held motion): the
-  // selector must skip frames, and every keyframe after the first must have
-  // been triggered by a displacement above the threshold or by lost tracks.
-  KeyframeSelector selector;
-  int keyframes = 0;
-  for (int i = 0; i < 60; ++i) {
-    char name[64];
-    std::snprintf(name, sizeof(name), "frame-%06d.color.jpg", i);
-    const cv::Mat gray = cv::imread(
-        testing::SharedPath(std::string("data/sevenscenes_redkitchen/") + name)
-            .string(),
-        cv::IMREAD_GRAYSCALE);
-    ASSERT_FALSE(gray.empty()) << name;
-    const KeyframeDecision decision = selector.Process(gray);
-    if (!decision.is_keyframe) {
-      EXPECT_LE(decision.mean_disparity_px, 50.0);
-      continue;
-    }
-    ++keyframes;
-    if (i > 0) {
-      EXPECT_TRUE(decision.mean_disparity_px > 50.0 ||
-                  decision.num_tracked < 10)
-          << i;
-    }
+// One recorded frame of testdata/keyframe_decisions.txt.
+struct RecordedDecision {
+  std::string sequence;
+  std::string image;
+  bool is_keyframe = false;
+  std::string reason;
+};
+
+std::vector<RecordedDecision> ReadRecordedDecisions() {
+  std::ifstream file(testing::SourceDir() /
+                     "src/frontend/testdata/keyframe_decisions.txt");
+  std::vector<RecordedDecision> decisions;
+  std::string line;
+  while (std::getline(file, line)) {
+    if (line.empty() || line.front() == '#') continue;
+    std::istringstream fields(line);
+    RecordedDecision decision;
+    int is_keyframe = 0;
+    fields >> decision.sequence >> decision.image >> is_keyframe >> std::ws;
+    std::getline(fields, decision.reason);
+    decision.is_keyframe = is_keyframe == 1;
+    if (decision.reason == "-") decision.reason.clear();
+    decisions.push_back(decision);
   }
-  EXPECT_GE(keyframes, 2);
-  EXPECT_LT(keyframes, 30);
+  return decisions;
+}
+
+TEST(KeyframeSelectorTest, RealSequencesKeepTheRecordedDecisions) {
+  // 150 frames of 7-Scenes (JPEG: decoded as luma) and 17 of TUM fr3 (PNG:
+  // RGB to grey), through the reader that reconstruct uses for tracking.
+  // The reference was recorded before issue 16 made decoding and tracking
+  // faster; the decisions must not move.
+  const std::vector<RecordedDecision> recorded = ReadRecordedDecisions();
+  ASSERT_EQ(recorded.size(), 167u);
+  std::string sequence;
+  std::unique_ptr<KeyframeSelector> selector;
+  int num_keyframes = 0;
+  for (const RecordedDecision& expected : recorded) {
+    if (expected.sequence != sequence) {
+      sequence = expected.sequence;
+      selector = std::make_unique<KeyframeSelector>();
+    }
+    const ImageU8 gray = ReadGrayImage(
+        testing::SharedPath("data/" + sequence + "/" + expected.image));
+    ASSERT_EQ(gray.channels, 1);
+    const cv::Mat view(gray.height,
+                       gray.width,
+                       CV_8UC1,
+                       const_cast<uint8_t*>(gray.pixels.data()));
+    const KeyframeDecision decision = selector->Process(view);
+    EXPECT_EQ(decision.is_keyframe, expected.is_keyframe) << expected.image;
+    EXPECT_EQ(decision.reason, expected.reason) << expected.image;
+    // The rule itself (METHOD.md §2).
+    if (decision.reason == "disparity") {
+      EXPECT_GT(decision.mean_disparity_px, 50.0) << expected.image;
+    } else if (!decision.is_keyframe) {
+      EXPECT_LE(decision.mean_disparity_px, 50.0) << expected.image;
+      EXPECT_GE(decision.num_tracked, 10) << expected.image;
+    }
+    num_keyframes += decision.is_keyframe ? 1 : 0;
+  }
+  EXPECT_EQ(num_keyframes, 18);
 }
 
 }  // namespace

@@ -55,6 +55,8 @@ vggt_slam_add_library(io
   PRIVATE_DEPS
     opencv_core
     opencv_imgcodecs
+    opencv_imgproc
+    JPEG::JPEG
     OpenImageIO::OpenImageIO)
 
 vggt_slam_add_test(io_trajectory_test SOURCES trajectory_test.cc DEPS vggt_slam::io GTest::gmock LABELS unit)

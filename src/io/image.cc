@@ -3,8 +3,16 @@
 #include <OpenImageIO/imageio.h>
 #include <unistd.h>
 
+// jpeglib.h needs FILE and size_t declared first.
+#include <jpeglib.h>
+
 #include <algorithm>
 #include <atomic>
+#include <csetjmp>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <opencv2/imgproc.hpp>
 #include <string>
 #include <system_error>
 #include <vector>
@@ -15,6 +23,62 @@
 
 namespace vggt_slam {
 namespace fs = std::filesystem;
+namespace {
+
+// libjpeg reports errors through a callback that must not return.
+struct JpegErrorManager {
+  jpeg_error_mgr base;
+  std::jmp_buf jump;
+  int num_warnings;
+};
+
+void OnJpegError(j_common_ptr info) {
+  std::longjmp(reinterpret_cast<JpegErrorManager*>(info->err)->jump, 1);
+}
+
+// Counts warnings (level < 0) instead of printing them.
+void OnJpegMessage(j_common_ptr info, int level) {
+  if (level < 0) ++reinterpret_cast<JpegErrorManager*>(info->err)->num_warnings;
+}
+
+// The luma plane of a YCbCr or grey JPEG held in `bytes`. False, with `gray`
+// unspecified, for anything else or when libjpeg reports an error or a
+// warning: ReadImage then decides, so that both readers accept and refuse the
+// same files with the same messages.
+bool DecodeJpegLuma(const std::vector<unsigned char>& bytes, ImageU8* gray) {
+  jpeg_decompress_struct info;
+  JpegErrorManager error;
+  info.err = jpeg_std_error(&error.base);
+  error.base.error_exit = OnJpegError;
+  error.base.emit_message = OnJpegMessage;
+  error.num_warnings = 0;
+  jpeg_create_decompress(&info);
+  if (setjmp(error.jump) != 0) {
+    jpeg_destroy_decompress(&info);
+    return false;
+  }
+  jpeg_mem_src(&info, bytes.data(), static_cast<unsigned long>(bytes.size()));
+  jpeg_read_header(&info, TRUE);
+  const bool has_luma = info.jpeg_color_space == JCS_YCbCr ||
+                        info.jpeg_color_space == JCS_GRAYSCALE;
+  if (has_luma) {
+    info.out_color_space = JCS_GRAYSCALE;
+    jpeg_start_decompress(&info);
+    *gray = ImageU8(static_cast<int>(info.output_width),
+                    static_cast<int>(info.output_height),
+                    1);
+    while (info.output_scanline < info.output_height) {
+      JSAMPROW row = gray->pixels.data() +
+                     static_cast<size_t>(info.output_scanline) * gray->width;
+      jpeg_read_scanlines(&info, &row, 1);
+    }
+    jpeg_finish_decompress(&info);
+  }
+  jpeg_destroy_decompress(&info);
+  return has_luma && error.num_warnings == 0;
+}
+
+}  // namespace
 
 ImageU8 ReadImage(const fs::path& path) {
   RequireFile(path, "image");
@@ -58,12 +122,28 @@ ImageU8 ReadImage(const fs::path& path) {
     const std::string message = input->geterror();
     if (message.find("Premature end") != std::string::npos) {
       VGGT_SLAM_THROW_INPUT("cannot decode image " << path.string()
-                                                   << ": truncated ("
-                                                   << message << ")");
+                                                   << ": truncated (" << message
+                                                   << ")");
     }
   }
   input->close();
   return image;
+}
+
+ImageU8 ReadGrayImage(const fs::path& path) {
+  std::ifstream file(path, std::ios::binary);
+  const std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(file)),
+                                         std::istreambuf_iterator<char>());
+  ImageU8 gray;
+  const bool is_jpeg = bytes.size() > 2 && bytes[0] == 0xFF && bytes[1] == 0xD8;
+  if (is_jpeg && DecodeJpegLuma(bytes, &gray)) return gray;
+  const ImageU8 rgb = ToRgbOnWhite(ReadImage(path));
+  gray = ImageU8(rgb.width, rgb.height, 1);
+  const cv::Mat rgb_view(
+      rgb.height, rgb.width, CV_8UC3, const_cast<uint8_t*>(rgb.pixels.data()));
+  cv::Mat gray_view(gray.height, gray.width, CV_8UC1, gray.pixels.data());
+  cv::cvtColor(rgb_view, gray_view, cv::COLOR_RGB2GRAY);
+  return gray;
 }
 
 void WriteImage(const fs::path& path, const ImageU8& image) {

@@ -66,10 +66,18 @@ class KeyframeSelector {
 
  private:
   void MakeKeyframe(const cv::Mat& gray);
+  cv::Size LkWindow() const;
 
   KeyframeSelectorOptions options_;
-  cv::Mat keyframe_gray_;
+  cv::Size keyframe_size_;
   std::vector<cv::Point2f> keyframe_corners_;
+  // The keyframe's LK pyramid with derivatives (built once per keyframe).
+  std::vector<cv::Mat> keyframe_pyramid_;
+  // Per-frame buffers, kept to reuse their memory.
+  std::vector<cv::Mat> frame_pyramid_;
+  std::vector<cv::Point2f> tracked_;
+  std::vector<uchar> status_;
+  std::vector<float> error_;
   int num_frames_ = 0;
   int num_keyframes_ = 0;
 };

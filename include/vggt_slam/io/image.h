@@ -17,6 +17,15 @@ namespace vggt_slam {
 // file when it is missing or cannot be decoded.
 ImageU8 ReadImage(const std::filesystem::path& path);
 
+// The 1-channel grey image that keyframe selection tracks (METHOD.md §2),
+// without decoding colour where the file allows it. A JPEG stored as YCbCr or
+// grey yields its decoded luma plane (libjpeg's grey output: no chroma
+// decoding, about 3x faster than ReadImage); luma and the BT.601 weighting of
+// the decoded RGB differ by a rounding step on a few percent of the pixels.
+// Every other file (and a JPEG that libjpeg warns about, e.g. truncated) goes
+// through ReadImage, ToRgbOnWhite and OpenCV's RGB2GRAY. Throws as ReadImage.
+ImageU8 ReadGrayImage(const std::filesystem::path& path);
+
 // Writes `image` in the format given by the extension of `path`, atomically
 // (a temporary sibling, then a rename). Throws InputError on failure.
 void WriteImage(const std::filesystem::path& path, const ImageU8& image);
