@@ -31,3 +31,6 @@ vggt_slam_add_benchmark(salad_benchmark SOURCES salad_benchmark.cc DEPS vggt_sla
 target_include_directories(salad_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
 # Not a Google Benchmark either: one growing graph per configuration.
 vggt_slam_add_benchmark(backend_benchmark SOURCES backend_benchmark.cc DEPS vggt_slam::backend)
+# Not a Google Benchmark: passes over real frames (keyframe_benchmark.sh).
+vggt_slam_add_benchmark(keyframe_benchmark SOURCES keyframe_benchmark.cc
+  DEPS vggt_slam::frontend vggt_slam::io opencv_imgproc)

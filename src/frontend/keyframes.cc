@@ -96,7 +96,9 @@ KeyframeDecision KeyframeSelector::Process(const cv::Mat& gray) {
         keyframe_corners_,
         tracked_,
         status_,
-        error_,
+        // The tracking error is not used; asking for none skips a pass over
+        // every window at level 0 (statuses and tracks are the same).
+        cv::noArray(),
         LkWindow(),
         options_.lk_max_level,
         cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,

@@ -77,7 +77,6 @@ class KeyframeSelector {
   std::vector<cv::Mat> frame_pyramid_;
   std::vector<cv::Point2f> tracked_;
   std::vector<uchar> status_;
-  std::vector<float> error_;
   int num_frames_ = 0;
   int num_keyframes_ = 0;
 };
