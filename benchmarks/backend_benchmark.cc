@@ -9,7 +9,7 @@
 // Not a Google Benchmark: one long growing run per configuration.
 //   backend_benchmark [--max_nodes 5000] [--jacobians analytic|autodiff|both]
 //                     [--image_width 32] [--loop_target lap|start]
-//                     [--whole_graph 0|1]
+//                     [--whole_graph 0|1] [--engine block|ceres|both]
 // Goals on the 2-core development machine: median < 1 ms for submaps without
 // a loop, < 150 ms for a loop-closing submap at 2000 nodes.
 #include <Eigen/Geometry>
@@ -46,6 +46,8 @@ struct Settings {
   // the whole trajectory: the worst case, every node is re-solved).
   std::string loop_target = "lap";
   bool whole_graph = false;  // SolverOptions::restrict_to_cycles = false
+  // SolverOptions::engine: block-sparse, Ceres, or both in the same run.
+  std::vector<SolverEngine> engines = {SolverEngine::kBlockSparse};
 };
 
 Rigid3d WorldFromCam(int keyframe) {
@@ -148,9 +150,12 @@ struct Sample {
   int iterations = 0;
 };
 
-std::vector<Sample> Run(const Settings& settings, JacobianMode jacobians) {
+std::vector<Sample> Run(const Settings& settings,
+                        JacobianMode jacobians,
+                        SolverEngine engine) {
   BackendOptions options;
   options.jacobians = jacobians;
+  options.solver.engine = engine;
   options.solver.restrict_to_cycles = !settings.whole_graph;
   SubmapGraph graph(options);
   std::vector<SubmapPrediction> regular;
@@ -207,8 +212,8 @@ std::vector<Sample> Run(const Settings& settings, JacobianMode jacobians) {
   return samples;
 }
 
-void Report(const char* label, const std::vector<Sample>& samples) {
-  std::printf("\n### %s Jacobians\n\n", label);
+void Report(const std::string& label, const std::vector<Sample>& samples) {
+  std::printf("\n### %s\n\n", label.c_str());
   std::printf(
       "| nodes | clock | regular submaps: n, median / p95 / max ms | loop "
       "submaps: n, median / p95 / max ms | last loop: nodes, ms, LM "
@@ -307,6 +312,11 @@ Settings Parse(int argc, char** argv) {
       settings.loop_target = value;
     } else if (flag == "--whole_graph") {
       settings.whole_graph = value == "1";
+    } else if (flag == "--engine") {
+      settings.engines.clear();
+      if (value != "ceres")
+        settings.engines.push_back(SolverEngine::kBlockSparse);
+      if (value != "block") settings.engines.push_back(SolverEngine::kCeres);
     } else if (flag == "--jacobians") {
       settings.analytic = value != "autodiff";
       settings.autodiff = value != "analytic";
@@ -333,11 +343,16 @@ int main(int argc, char** argv) {
       settings.whole_graph ? "whole graph re-solved" : "cycles re-solved",
       settings.image_width,
       settings.image_height);
-  if (settings.analytic) {
-    Report("analytic", Run(settings, JacobianMode::kAnalytic));
-  }
-  if (settings.autodiff) {
-    Report("autodiff", Run(settings, JacobianMode::kAutoDiff));
+  for (const SolverEngine engine : settings.engines) {
+    const std::string name = SolverEngineName(engine);
+    if (settings.analytic) {
+      Report(name + " engine, analytic Jacobians",
+             Run(settings, JacobianMode::kAnalytic, engine));
+    }
+    if (settings.autodiff) {
+      Report(name + " engine, autodiff Jacobians",
+             Run(settings, JacobianMode::kAutoDiff, engine));
+    }
   }
   ReportFullResolutionAlignment();
   return 0;

@@ -45,6 +45,17 @@ Matrix16d LogDerivative(const Eigen::Matrix4d& matrix) {
 
 }  // namespace
 
+Sl4Manifold::Sl4Manifold(Sl4Basis basis) : basis_(basis) {
+  const Eigen::Matrix<double, 16, 15>& hat = Sl4HatMatrix(basis_);
+  for (int column = 0; column < 15; ++column) {
+    for (int row = 0; row < 16; ++row) {
+      if (hat(row, column) != 0.0) {
+        hat_entries_.push_back({row, column, hat(row, column)});
+      }
+    }
+  }
+}
+
 bool Sl4Manifold::Plus(const double* x,
                        const double* delta,
                        double* x_plus_delta) const {
@@ -74,15 +85,27 @@ bool Sl4Manifold::RightMultiplyByPlusJacobian(const double* x,
                                               int num_rows,
                                               const double* ambient_matrix,
                                               double* tangent_matrix) const {
-  Eigen::Matrix<double, 16, 15, Eigen::RowMajor> plus_jacobian;
-  PlusJacobian(x, plus_jacobian.data());
+  // PlusJacobian = kron(x, I) hat on row-major vectors, so column 4s + d of
+  // ambient kron(x, I) is sum_r ambient(:, 4r + d) x(r, s).
   using RowMajorX16 =
       Eigen::Matrix<double, Eigen::Dynamic, 16, Eigen::RowMajor>;
   using RowMajorX15 =
       Eigen::Matrix<double, Eigen::Dynamic, 15, Eigen::RowMajor>;
-  Eigen::Map<RowMajorX15>(tangent_matrix, num_rows, 15) =
-      Eigen::Map<const RowMajorX16>(ambient_matrix, num_rows, 16) *
-      plus_jacobian;
+  const Eigen::Map<const Matrix4dRowMajor> h(x);
+  const Eigen::Map<const RowMajorX16> ambient(ambient_matrix, num_rows, 16);
+  Eigen::Matrix<double, Eigen::Dynamic, 16> mixed(num_rows, 16);
+  for (int s = 0; s < 4; ++s) {
+    for (int d = 0; d < 4; ++d) {
+      mixed.col(4 * s + d) =
+          h(0, s) * ambient.col(d) + h(1, s) * ambient.col(4 + d) +
+          h(2, s) * ambient.col(8 + d) + h(3, s) * ambient.col(12 + d);
+    }
+  }
+  Eigen::Map<RowMajorX15> tangent(tangent_matrix, num_rows, 15);
+  tangent.setZero();
+  for (const HatEntry& entry : hat_entries_) {
+    tangent.col(entry.column) += entry.value * mixed.col(entry.row);
+  }
   return true;
 }
 

@@ -8,6 +8,7 @@
 #include <ceres/sized_cost_function.h>
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "vggt_slam/backend/sl4.h"
 #include "vggt_slam/backend/submap_graph.h"
@@ -17,7 +18,7 @@ namespace vggt_slam {
 // SL(4) with the retraction and exact local coordinates of sl4.h.
 class Sl4Manifold final : public ceres::Manifold {
  public:
-  explicit Sl4Manifold(Sl4Basis basis) : basis_(basis) {}
+  explicit Sl4Manifold(Sl4Basis basis);
   int AmbientSize() const override { return 16; }
   int TangentSize() const override { return 15; }
   // Always succeeds with a finite point (Ceres 2.1 aborts on failure).
@@ -26,6 +27,8 @@ class Sl4Manifold final : public ceres::Manifold {
             double* x_plus_delta) const override;
   // d Plus(x, delta) / d delta at delta = 0: columns rowmajor_vec(x G_k).
   bool PlusJacobian(const double* x, double* jacobian) const override;
+  // ambient * PlusJacobian(x) without forming it: (ambient kron(x, I)) hat
+  // with hat's few non-zeros, about a third of the dense product's work.
   bool RightMultiplyByPlusJacobian(const double* x,
                                    int num_rows,
                                    const double* ambient_matrix,
@@ -37,7 +40,14 @@ class Sl4Manifold final : public ceres::Manifold {
   bool MinusJacobian(const double* x, double* jacobian) const override;
 
  private:
+  struct HatEntry {
+    int row;     // ambient index
+    int column;  // tangent index
+    double value;
+  };
+
   Sl4Basis basis_;
+  std::vector<HatEntry> hat_entries_;  // the non-zeros of Sl4HatMatrix
 };
 
 // e = Vee(Z^-1 H_a^-1 H_b - I) / sigma, or Vee(Log(.)) / sigma, with

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <unordered_map>
 
+#include "block_cholesky.h"
 #include "sl4_factor.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/options.h"
@@ -91,6 +92,16 @@ const char* BetweenChartName(BetweenChart chart) {
   return "unknown";
 }
 
+const char* SolverEngineName(SolverEngine engine) {
+  switch (engine) {
+    case SolverEngine::kBlockSparse:
+      return "block-sparse";
+    case SolverEngine::kCeres:
+      return "ceres";
+  }
+  return "unknown";
+}
+
 const char* EdgeKindName(EdgeKind kind) {
   switch (kind) {
     case EdgeKind::kIntra:
@@ -109,6 +120,8 @@ bool SolverOptions::Check(std::string* why) const {
       relative_function_tolerance >= 0.0, relative_function_tolerance, ">= 0");
   VGGT_SLAM_CHECK_OPTION(
       absolute_function_tolerance >= 0.0, absolute_function_tolerance, ">= 0");
+  VGGT_SLAM_CHECK_OPTION(
+      parameter_tolerance >= 0.0, parameter_tolerance, ">= 0");
   VGGT_SLAM_CHECK_OPTION(initial_lambda > 0.0, initial_lambda, "> 0");
   VGGT_SLAM_CHECK_OPTION(
       skip_cost_tolerance >= 0.0, skip_cost_tolerance, ">= 0");
@@ -148,6 +161,18 @@ struct SubmapGraph::Impl {
     int edge = -1;
     int node = -1;
   };
+  // The factors of one block-sparse solve, linearised at the current values:
+  // whitened residual and Jacobians with respect to the tangents of the
+  // variable endpoints (15x15 each).
+  struct LinearFactor {
+    int edge = -1;
+    int var_a = -1;  // variable index of edge.from_node, -1 when held
+    int var_b = -1;
+    int pair = -1;  // BlockCholesky pair of (var_a, var_b), -1 if none
+    Vector15d residual;
+    BlockCholesky::Block jacobian_a;
+    BlockCholesky::Block jacobian_b;
+  };
 
   BackendOptions options;
   Sl4Manifold manifold;                 // shared by all nodes
@@ -160,6 +185,10 @@ struct SubmapGraph::Impl {
   std::unordered_map<int, std::vector<int>> keyframe_nodes;
   std::unique_ptr<PreviousFrame> previous;
   int num_submaps = 0;
+  // Scratch of RunBlockSparse, kept from solve to solve: allocating its
+  // ~15 MB afresh cost a tenth of a loop solve in page faults.
+  std::vector<LinearFactor> linear_factors;
+  BlockCholesky cholesky;
 
   int ResolveSubmapIndex(const SubmapPrediction& submap) const {
     const int index =
@@ -313,14 +342,26 @@ struct SubmapGraph::Impl {
   SolveSummary RunSolver(const std::vector<int>& component,
                          const std::vector<int>& factor_ids,
                          const std::vector<int>& held) {
-    SolveSummary result;
-    Timer timer;
-    result.num_nodes_optimized = static_cast<int>(component.size());
     if (factor_ids.empty()) {
+      SolveSummary result;
+      result.num_nodes_optimized = static_cast<int>(component.size());
       result.converged = true;
       result.termination = "skipped: no factors";
       return result;
     }
+    Timer timer;
+    SolveSummary result = options.solver.engine == SolverEngine::kCeres
+                              ? RunCeres(component, factor_ids, held)
+                              : RunBlockSparse(component, factor_ids, held);
+    result.num_nodes_optimized = static_cast<int>(component.size());
+    result.time_s = timer.ElapsedSeconds();
+    return result;
+  }
+
+  SolveSummary RunCeres(const std::vector<int>& component,
+                        const std::vector<int>& factor_ids,
+                        const std::vector<int>& held) {
+    SolveSummary result;
     ceres::Problem::Options problem_options;
     problem_options.manifold_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -352,6 +393,7 @@ struct SubmapGraph::Impl {
     solver_options.max_num_iterations = options.solver.max_iterations;
     solver_options.function_tolerance =
         options.solver.relative_function_tolerance;
+    solver_options.parameter_tolerance = options.solver.parameter_tolerance;
     solver_options.initial_trust_region_radius =
         1.0 / options.solver.initial_lambda;
     solver_options.num_threads = options.solver.num_threads;
@@ -371,7 +413,218 @@ struct SubmapGraph::Impl {
     result.termination =
         std::string(ceres::TerminationTypeToString(summary.termination_type)) +
         ": " + summary.message;
-    result.time_s = timer.ElapsedSeconds();
+    return result;
+  }
+
+  // 1/2 sum of squared residuals at the current values; with `linearise`,
+  // also the residuals and tangent Jacobians of every factor.
+  double EvaluateFactors(std::vector<LinearFactor>* factors,
+                         bool linearise) const {
+    using AmbientJacobian = Eigen::Matrix<double, 15, 16, Eigen::RowMajor>;
+    using TangentJacobian = Eigen::Matrix<double, 15, 15, Eigen::RowMajor>;
+    double cost = 0.0;
+    for (LinearFactor& factor : *factors) {
+      const GraphEdge& edge = edges[static_cast<size_t>(factor.edge)];
+      const double* parameters[2] = {
+          values[static_cast<size_t>(edge.from_node)].data(),
+          values[static_cast<size_t>(edge.to_node)].data()};
+      AmbientJacobian ambient[2];
+      double* jacobians[2] = {
+          linearise && factor.var_a >= 0 ? ambient[0].data() : nullptr,
+          linearise && factor.var_b >= 0 ? ambient[1].data() : nullptr};
+      VGGT_SLAM_CHECK(costs[static_cast<size_t>(factor.edge)]->Evaluate(
+                          parameters,
+                          factor.residual.data(),
+                          linearise ? jacobians : nullptr),
+                      "between factor of edge " << factor.edge << " failed");
+      cost += 0.5 * factor.residual.squaredNorm();
+      BlockCholesky::Block* tangent[2] = {&factor.jacobian_a,
+                                          &factor.jacobian_b};
+      for (int k = 0; k < 2; ++k) {
+        if (jacobians[k] == nullptr) continue;
+        TangentJacobian product;
+        manifold.RightMultiplyByPlusJacobian(
+            parameters[k], 15, ambient[k].data(), product.data());
+        *tangent[k] = product;
+      }
+    }
+    return cost;
+  }
+
+  // Levenberg-Marquardt with the trust-region rules of Ceres' (radius
+  // 1/lambda, damping diag(J^T J) / radius clamped as Ceres does, step
+  // acceptance at a relative decrease of 1e-3, Nielsen's radius update) and
+  // GTSAM's stopping tests, on the block normal equations. What Ceres spends
+  // per iteration on the scalar J^T J product, its CHOLMOD factorisation
+  // and the manifold products is here a few dense 15x15 products per factor
+  // and BlockCholesky.
+  SolveSummary RunBlockSparse(const std::vector<int>& component,
+                              const std::vector<int>& factor_ids,
+                              const std::vector<int>& held) {
+    constexpr int kB = BlockCholesky::kBlockSize;
+    // Ceres' defaults for what GTSAM has no counterpart of.
+    constexpr double kMinRelativeDecrease = 1e-3;
+    constexpr double kMinDiagonal = 1e-6;
+    constexpr double kMaxDiagonal = 1e32;
+    constexpr double kMaxRadius = 1e16;
+    constexpr double kMinRadius = 1e-32;
+    constexpr double kGradientTolerance = 1e-10;
+    std::unordered_map<int, int> var_of_node;
+    std::vector<char> is_held(nodes.size(), 0);
+    for (int node : held) is_held[static_cast<size_t>(node)] = 1;
+    std::vector<int> variables;
+    for (int node : component) {
+      if (is_held[static_cast<size_t>(node)]) continue;
+      var_of_node[node] = static_cast<int>(variables.size());
+      variables.push_back(node);
+    }
+    const auto var_of = [&](int node) {
+      const auto found = var_of_node.find(node);
+      return found == var_of_node.end() ? -1 : found->second;
+    };
+    std::vector<LinearFactor>& factors = linear_factors;
+    factors.resize(factor_ids.size());
+    std::vector<std::pair<int, int>> pairs;
+    for (size_t f = 0; f < factor_ids.size(); ++f) {
+      LinearFactor& factor = factors[f];
+      const GraphEdge& edge = edges[static_cast<size_t>(factor_ids[f])];
+      factor.edge = factor_ids[f];
+      factor.var_a = var_of(edge.from_node);
+      factor.var_b = var_of(edge.to_node);
+      factor.pair = -1;
+      if (factor.var_a >= 0 && factor.var_b >= 0) {
+        factor.pair = static_cast<int>(pairs.size());
+        pairs.emplace_back(factor.var_a, factor.var_b);
+      }
+    }
+    const int num_unknowns = kB * static_cast<int>(variables.size());
+    cholesky.Analyze(static_cast<int>(variables.size()), pairs);
+    Eigen::VectorXd gradient(num_unknowns);
+    const auto assemble = [&] {
+      cholesky.SetZero();
+      gradient.setZero();
+      for (const LinearFactor& factor : factors) {
+        const int vars[2] = {factor.var_a, factor.var_b};
+        const BlockCholesky::Block* jacobians[2] = {&factor.jacobian_a,
+                                                    &factor.jacobian_b};
+        for (int k = 0; k < 2; ++k) {
+          if (vars[k] < 0) continue;
+          // lazyProduct: at 15x15 Eigen's blocked GEMM (packing) costs
+          // more than the arithmetic.
+          cholesky.Diagonal(vars[k]) +=
+              jacobians[k]->transpose().lazyProduct(*jacobians[k]);
+          gradient.segment<kB>(kB * vars[k]).noalias() +=
+              jacobians[k]->transpose() * factor.residual;
+        }
+        if (factor.pair >= 0) {
+          cholesky.OffDiagonal(factor.pair) +=
+              factor.jacobian_a.transpose().lazyProduct(factor.jacobian_b);
+        }
+      }
+    };
+    SolveSummary result;
+    result.solved = true;
+    double cost = EvaluateFactors(&factors, true);
+    result.initial_cost = cost;
+    assemble();
+    double radius = 1.0 / options.solver.initial_lambda;
+    double decrease_factor = 2.0;
+    std::vector<Matrix4dRowMajor> saved(variables.size());
+    Eigen::VectorXd damping(num_unknowns);
+    Eigen::VectorXd step;
+    std::string termination = "NO_CONVERGENCE: maximum iterations reached";
+    for (int iteration = 0; iteration < options.solver.max_iterations;
+         ++iteration) {
+      if (gradient.lpNorm<Eigen::Infinity>() <= kGradientTolerance) {
+        result.converged = true;
+        termination = "CONVERGENCE: gradient tolerance reached";
+        break;
+      }
+      for (size_t v = 0; v < variables.size(); ++v) {
+        damping.segment<kB>(kB * static_cast<int>(v)) =
+            cholesky.Diagonal(static_cast<int>(v))
+                .diagonal()
+                .cwiseMax(kMinDiagonal)
+                .cwiseMin(kMaxDiagonal) /
+            radius;
+      }
+      ++result.iterations;
+      bool accepted = false;
+      if (cholesky.Factorize(damping)) {
+        cholesky.Solve(-gradient, &step);
+        // The model's decrease, from the linearised residuals.
+        double model_cost = 0.0;
+        for (const LinearFactor& factor : factors) {
+          Vector15d model = factor.residual;
+          if (factor.var_a >= 0) {
+            model.noalias() +=
+                factor.jacobian_a * step.segment<kB>(kB * factor.var_a);
+          }
+          if (factor.var_b >= 0) {
+            model.noalias() +=
+                factor.jacobian_b * step.segment<kB>(kB * factor.var_b);
+          }
+          model_cost += 0.5 * model.squaredNorm();
+        }
+        const double model_decrease = cost - model_cost;
+        double parameter_norm = 0.0;
+        for (size_t v = 0; v < variables.size(); ++v) {
+          Matrix4dRowMajor& value = values[static_cast<size_t>(variables[v])];
+          saved[v] = value;
+          parameter_norm += value.squaredNorm();
+        }
+        const double parameter_tolerance = options.solver.parameter_tolerance;
+        if (step.norm() <= parameter_tolerance * (std::sqrt(parameter_norm) +
+                                                  parameter_tolerance)) {
+          result.converged = true;
+          termination = "CONVERGENCE: parameter tolerance reached";
+          break;
+        }
+        for (size_t v = 0; v < variables.size(); ++v) {
+          manifold.Plus(saved[v].data(),
+                        step.data() + kB * static_cast<int>(v),
+                        values[static_cast<size_t>(variables[v])].data());
+        }
+        const double new_cost = EvaluateFactors(&factors, false);
+        const double decrease = cost - new_cost;
+        const double rho = decrease / model_decrease;
+        if (model_decrease > 0.0 && std::isfinite(new_cost) &&
+            rho > kMinRelativeDecrease) {
+          accepted = true;
+          radius = std::min(
+              kMaxRadius,
+              radius / std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3)));
+          decrease_factor = 2.0;
+          const bool relative =
+              decrease <= options.solver.relative_function_tolerance * cost;
+          const bool absolute =
+              decrease < options.solver.absolute_function_tolerance;
+          cost = EvaluateFactors(&factors, true);
+          assemble();
+          if (relative || absolute) {
+            result.converged = true;
+            termination =
+                relative ? "CONVERGENCE: function tolerance reached"
+                         : "CONVERGENCE: absolute function tolerance reached";
+            break;
+          }
+        } else {
+          for (size_t v = 0; v < variables.size(); ++v) {
+            values[static_cast<size_t>(variables[v])] = saved[v];
+          }
+        }
+      }
+      if (!accepted) {
+        radius /= decrease_factor;
+        decrease_factor *= 2.0;
+        if (radius < kMinRadius) {
+          termination = "FAILURE: trust region radius below its minimum";
+          break;
+        }
+      }
+    }
+    result.final_cost = cost;
+    result.termination = termination;
     return result;
   }
 

@@ -447,6 +447,100 @@ TEST(SubmapGraph, SmallCycleFirstThenTheComponentReachesTheWholeGraphOptimum) {
   EXPECT_LT(worst, 1e-6);
 }
 
+// Nodes of a graph of 3.5 laps (keyframe k sees the place of k mod 21) with
+// loops from laps 2, 3 and 4 to the first, each closing a cycle through the
+// start (the benchmark's worst case, small), solved with `options`.
+std::vector<Eigen::Matrix4d> SolveLoopsToTheStart(
+    const BackendOptions& options,
+    std::string* termination,
+    double* total_cost = nullptr) {
+  Scenario scenario;
+  scenario.num_keyframes = 74;
+  scenario.yaw_drift_rad = 0.02;
+  const std::vector<SubmapPrediction> chain = PredictChain(scenario);
+  SubmapGraph graph(options);
+  for (const SubmapPrediction& submap : chain) graph.AddSubmap(submap);
+  int next_submap = static_cast<int>(chain.size());
+  const auto frame_of = [&](int id) {
+    const GraphNode& node = graph.node(id);
+    return &chain[static_cast<size_t>(node.submap_index)]
+                .frames[static_cast<size_t>(node.frame_index)];
+  };
+  for (int query_keyframe : {30, 50, 73}) {
+    const int retrieved_keyframe = query_keyframe % 21;
+    const int query = graph.NodesOfKeyframe(query_keyframe).front();
+    const int retrieved = graph.NodesOfKeyframe(retrieved_keyframe).front();
+    const SubmapUpdate update =
+        graph.AddLoopClosureSubmap(Predict(scenario,
+                                           next_submap++,
+                                           {query_keyframe, retrieved_keyframe},
+                                           true,
+                                           0.0),
+                                   {query, frame_of(query)},
+                                   {retrieved, frame_of(retrieved)});
+    EXPECT_TRUE(update.solve.converged) << update.solve.termination;
+    *termination = update.solve.termination;
+  }
+  if (total_cost != nullptr) *total_cost = graph.TotalCost();
+  std::vector<Eigen::Matrix4d> world_from_node;
+  for (int n = 0; n < graph.num_nodes(); ++n) {
+    world_from_node.push_back(graph.WorldFromNode(n));
+  }
+  return world_from_node;
+}
+
+double WorstDifference(const std::vector<Eigen::Matrix4d>& a,
+                       const std::vector<Eigen::Matrix4d>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double worst = 0.0;
+  for (size_t n = 0; n < a.size() && n < b.size(); ++n) {
+    worst = std::max(worst, (a[n] - b[n]).cwiseAbs().maxCoeff());
+  }
+  return worst;
+}
+
+TEST(SubmapGraph, BlockSparseEngineReachesCeresWholeGraphOptimum) {
+  // The default engine and solve (block-sparse, cycles only, a small new
+  // cycle first) against Ceres on the whole graph after every loop.
+  BackendOptions ours;
+  BackendOptions reference;
+  reference.solver.engine = SolverEngine::kCeres;
+  reference.solver.restrict_to_cycles = false;
+  for (BackendOptions* options : {&ours, &reference}) {
+    // Only the step length stops them, so that both end at the optimum
+    // itself (cost decreases vanish in round-off before the steps do).
+    options->solver.relative_function_tolerance = 0.0;
+    options->solver.absolute_function_tolerance = 0.0;
+    options->solver.parameter_tolerance = 1e-14;
+  }
+  std::string termination;
+  const double worst =
+      WorstDifference(SolveLoopsToTheStart(ours, &termination),
+                      SolveLoopsToTheStart(reference, &termination));
+  std::cout << "[block-sparse vs Ceres whole graph] max |H_ours - H_ceres| "
+            << worst << "\n";
+  EXPECT_LT(worst, 1e-8);
+}
+
+TEST(SubmapGraph, EnginesAgreeAtTheDefaultTolerances) {
+  // GTSAM's stopping rules end near the optimum, not on it (Ceres' own local
+  // and whole-graph solves then differ by a few 1e-3 here): the costs agree
+  // to the relative tolerance.
+  BackendOptions ceres;
+  ceres.solver.engine = SolverEngine::kCeres;
+  std::string ours_termination;
+  std::string ceres_termination;
+  double ours_cost = 0.0;
+  double ceres_cost = 0.0;
+  SolveLoopsToTheStart(BackendOptions(), &ours_termination, &ours_cost);
+  SolveLoopsToTheStart(ceres, &ceres_termination, &ceres_cost);
+  EXPECT_NE(ours_termination.find("CONVERGENCE"), std::string::npos)
+      << ours_termination;
+  EXPECT_NE(ours_termination.find("new cycle"), std::string::npos)
+      << ours_termination;
+  EXPECT_NEAR(ours_cost, ceres_cost, 1e-5 * ceres_cost);
+}
+
 TEST(SubmapGraph, OptimizeKeepsAConvergedGraph) {
   Scenario scenario;
   scenario.yaw_drift_rad = 0.02;

@@ -55,9 +55,22 @@ enum class JacobianMode {
               // the benchmark's comparison (first-order chart only)
 };
 
+// Which Levenberg-Marquardt implementation solves the graph.
+enum class SolverEngine {
+  // Ours on dense 15x15 blocks with a block-sparse Cholesky (default): the
+  // same trust-region rules as Ceres' and the same optimum (test), 3-4x
+  // faster per iteration on large loops (docs/backend.md).
+  kBlockSparse,
+  // Ceres' with SPARSE_NORMAL_CHOLESKY: the reference.
+  kCeres,
+};
+const char* SolverEngineName(SolverEngine engine);
+
 // Levenberg-Marquardt settings, mirroring GTSAM's LevenbergMarquardtParams
 // defaults, which the authors used.
 struct SolverOptions {
+  // The implementation (both honour every setting below).
+  SolverEngine engine = SolverEngine::kBlockSparse;
   // GTSAM maxIterations.
   int max_iterations = 100;
   // GTSAM relativeErrorTol: stop when the cost decreases by less than this
@@ -65,12 +78,16 @@ struct SolverOptions {
   double relative_function_tolerance = 1e-5;
   // GTSAM absoluteErrorTol: stop when the cost decreases by less than this.
   double absolute_function_tolerance = 1e-5;
+  // Ceres' parameter_tolerance (GTSAM has none): stop when a step is shorter
+  // than this times |x| (all node parameters).
+  double parameter_tolerance = 1e-8;
   // GTSAM lambdaInitial; Ceres' initial trust-region radius is 1/lambda.
   double initial_lambda = 1e-5;
   // A submap whose new factors have at most this cost (1/2 sum of squared
   // whitened errors) leaves the optimum unchanged and is not re-solved.
   double skip_cost_tolerance = 1e-10;
-  // Ceres threads for Jacobian evaluation and the linear solver.
+  // Ceres threads for Jacobian evaluation and the linear solver (the
+  // block-sparse engine runs on the calling thread).
   int num_threads = 1;
   // Re-solve only the part of the graph that new edges close into cycles
   // (the same optimum, see SubmapGraph); false: the whole graph every time,
