@@ -135,8 +135,8 @@ bool BlockCholesky::Factorize(const Eigen::VectorXd& damping) {
       const int row = rows_[static_cast<size_t>(s)];
       // lazyProduct: at 15x15 Eigen's blocked GEMM (packing) costs more
       // than the arithmetic.
-      factor_diagonal_[static_cast<size_t>(row)] -=
-          l_s.lazyProduct(l_s.transpose());
+      factor_diagonal_[static_cast<size_t>(row)]
+          .triangularView<Eigen::Lower>() -= l_s.lazyProduct(l_s.transpose());
       for (int t = begin; t < s; ++t) {
         lower_[static_cast<size_t>(Slot(row, rows_[static_cast<size_t>(t)]))] -=
             l_s.lazyProduct(lower_[static_cast<size_t>(t)].transpose());

@@ -34,7 +34,8 @@ class BlockCholesky {
   // and accumulate. Orders the blocks for little fill and lays out L.
   void Analyze(int num_blocks, const std::vector<std::pair<int, int>>& pairs);
 
-  // Clears the matrix (not the factor) for a new assembly.
+  // Clears the matrix (not the factor) for a new assembly. Of a diagonal
+  // block only the lower triangle is read.
   void SetZero();
   Block& Diagonal(int block) { return diagonal_[static_cast<size_t>(block)]; }
   const Block& Diagonal(int block) const {

@@ -59,6 +59,8 @@ TEST(BlockCholeskyTest, SolvesLikeADenseCholesky) {
   Eigen::VectorXd damping(system.n * kB);
   for (Eigen::Index i = 0; i < damping.size(); ++i) damping[i] = 0.01 * i;
   const Eigen::VectorXd rhs = Eigen::VectorXd::LinSpaced(system.n * kB, -1, 2);
+  // Only the lower triangle of a diagonal block counts.
+  cholesky.Diagonal(3)(0, 5) = 1e9;
   ASSERT_TRUE(cholesky.Factorize(damping));
   Eigen::VectorXd x;
   cholesky.Solve(rhs, &x);

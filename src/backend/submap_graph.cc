@@ -510,8 +510,9 @@ struct SubmapGraph::Impl {
         for (int k = 0; k < 2; ++k) {
           if (vars[k] < 0) continue;
           // lazyProduct: at 15x15 Eigen's blocked GEMM (packing) costs
-          // more than the arithmetic.
-          cholesky.Diagonal(vars[k]) +=
+          // more than the arithmetic. BlockCholesky reads only the lower
+          // triangle of a diagonal block.
+          cholesky.Diagonal(vars[k]).triangularView<Eigen::Lower>() +=
               jacobians[k]->transpose().lazyProduct(*jacobians[k]);
           gradient.segment<kB>(kB * vars[k]).noalias() +=
               jacobians[k]->transpose() * factor.residual;
