@@ -33,4 +33,4 @@ target_include_directories(salad_benchmark PRIVATE ${PROJECT_SOURCE_DIR}/src/nn)
 vggt_slam_add_benchmark(backend_benchmark SOURCES backend_benchmark.cc DEPS vggt_slam::backend)
 # Not a Google Benchmark: passes over real frames (keyframe_benchmark.sh).
 vggt_slam_add_benchmark(keyframe_benchmark SOURCES keyframe_benchmark.cc
-  DEPS vggt_slam::frontend vggt_slam::io opencv_imgproc)
+  DEPS vggt_slam::frontend vggt_slam::io)

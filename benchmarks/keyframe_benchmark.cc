@@ -2,8 +2,8 @@
 // thread, over the first --num_frames images of a folder in name order:
 //   ours    ReadGrayImage + KeyframeSelector for every frame, and ReadImage of
 //           each keyframe (colour is needed only there, for the network)
-//   colour  ReadImage + ToRgbOnWhite + RGB2GRAY + KeyframeSelector for every
-//           frame: how reconstruct decoded before issue 16
+//   colour  ToGray(ReadImage) + KeyframeSelector for every frame: how
+//           reconstruct decoded before issue 16
 // Prints process CPU ms per input frame, the median of --repeats passes (the
 // development machine is shared), and the keyframes found.
 // keyframe_benchmark.sh runs it beside the same rule through OpenCV's Python
@@ -16,7 +16,6 @@
 #include <ctime>
 #include <filesystem>
 #include <opencv2/core/utility.hpp>
-#include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
@@ -34,16 +33,6 @@ double CpuSeconds() {
          1e-9 * static_cast<double>(now.tv_nsec);
 }
 
-ImageU8 ColourThenGray(const std::filesystem::path& path) {
-  const ImageU8 rgb = ToRgbOnWhite(ReadImage(path));
-  ImageU8 gray(rgb.width, rgb.height, 1);
-  const cv::Mat rgb_view(
-      rgb.height, rgb.width, CV_8UC3, const_cast<uint8_t*>(rgb.pixels.data()));
-  cv::Mat gray_view(gray.height, gray.width, CV_8UC1, gray.pixels.data());
-  cv::cvtColor(rgb_view, gray_view, cv::COLOR_RGB2GRAY);
-  return gray;
-}
-
 struct Pass {
   double cpu_s = 0.0;
   int num_keyframes = 0;
@@ -55,7 +44,7 @@ Pass RunPass(const std::vector<std::filesystem::path>& frames, bool ours) {
   KeyframeSelector selector;
   size_t colour_bytes = 0;  // keeps the keyframes' decoding observable
   for (const std::filesystem::path& path : frames) {
-    const ImageU8 gray = ours ? ReadGrayImage(path) : ColourThenGray(path);
+    const ImageU8 gray = ours ? ReadGrayImage(path) : ToGray(ReadImage(path));
     const cv::Mat view(gray.height,
                        gray.width,
                        CV_8UC1,

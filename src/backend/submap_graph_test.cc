@@ -160,6 +160,33 @@ SubmapUpdate CloseLoop(const Scenario& scenario,
   return graph->AddLoopClosureSubmap(loop, query, retrieved);
 }
 
+// A noise-free loop-closure submap [query, retrieved] (submap
+// `submap_index`), linked to the first regular node of each keyframe.
+SubmapUpdate CloseLoopBetween(const Scenario& scenario,
+                              const std::vector<SubmapPrediction>& chain,
+                              int submap_index,
+                              int query_keyframe,
+                              int retrieved_keyframe,
+                              SubmapGraph* graph) {
+  const auto link = [&](int keyframe) {
+    const int id = graph->NodesOfKeyframe(keyframe).front();
+    const GraphNode& node = graph->node(id);
+    return LoopLink{id,
+                    &chain[static_cast<size_t>(node.submap_index)]
+                         .frames[static_cast<size_t>(node.frame_index)]};
+  };
+  const SubmapUpdate update =
+      graph->AddLoopClosureSubmap(Predict(scenario,
+                                          submap_index,
+                                          {query_keyframe, retrieved_keyframe},
+                                          true,
+                                          0.0),
+                                  link(query_keyframe),
+                                  link(retrieved_keyframe));
+  EXPECT_TRUE(update.solve.converged) << update.solve.termination;
+  return update;
+}
+
 std::string Message(const std::function<void()>& run) {
   try {
     run();
@@ -410,23 +437,12 @@ TEST(SubmapGraph, SmallCycleFirstThenTheComponentReachesTheWholeGraphOptimum) {
     for (const SubmapPrediction& submap : chain) graph.AddSubmap(submap);
     int next_submap = static_cast<int>(chain.size());
     const auto close = [&](int query_keyframe, int retrieved_keyframe) {
-      const int query = graph.NodesOfKeyframe(query_keyframe).front();
-      const int retrieved = graph.NodesOfKeyframe(retrieved_keyframe).front();
-      const auto frame_of = [&](int id) {
-        const GraphNode& node = graph.node(id);
-        return &chain[static_cast<size_t>(node.submap_index)]
-                    .frames[static_cast<size_t>(node.frame_index)];
-      };
-      const SubmapUpdate update = graph.AddLoopClosureSubmap(
-          Predict(scenario,
-                  next_submap++,
-                  {query_keyframe, retrieved_keyframe},
-                  true,
-                  0.0),
-          {query, frame_of(query)},
-          {retrieved, frame_of(retrieved)});
-      EXPECT_TRUE(update.solve.converged) << update.solve.termination;
-      return update;
+      return CloseLoopBetween(scenario,
+                              chain,
+                              next_submap++,
+                              query_keyframe,
+                              retrieved_keyframe,
+                              &graph);
     };
     close(40, 1);
     const SubmapUpdate second = close(41, 37);
@@ -461,25 +477,14 @@ std::vector<Eigen::Matrix4d> SolveLoopsToTheStart(
   SubmapGraph graph(options);
   for (const SubmapPrediction& submap : chain) graph.AddSubmap(submap);
   int next_submap = static_cast<int>(chain.size());
-  const auto frame_of = [&](int id) {
-    const GraphNode& node = graph.node(id);
-    return &chain[static_cast<size_t>(node.submap_index)]
-                .frames[static_cast<size_t>(node.frame_index)];
-  };
   for (int query_keyframe : {30, 50, 73}) {
-    const int retrieved_keyframe = query_keyframe % 21;
-    const int query = graph.NodesOfKeyframe(query_keyframe).front();
-    const int retrieved = graph.NodesOfKeyframe(retrieved_keyframe).front();
-    const SubmapUpdate update =
-        graph.AddLoopClosureSubmap(Predict(scenario,
-                                           next_submap++,
-                                           {query_keyframe, retrieved_keyframe},
-                                           true,
-                                           0.0),
-                                   {query, frame_of(query)},
-                                   {retrieved, frame_of(retrieved)});
-    EXPECT_TRUE(update.solve.converged) << update.solve.termination;
-    *termination = update.solve.termination;
+    *termination = CloseLoopBetween(scenario,
+                                    chain,
+                                    next_submap++,
+                                    query_keyframe,
+                                    query_keyframe % 21,
+                                    &graph)
+                       .solve.termination;
   }
   if (total_cost != nullptr) *total_cost = graph.TotalCost();
   std::vector<Eigen::Matrix4d> world_from_node;

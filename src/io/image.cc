@@ -137,8 +137,12 @@ ImageU8 ReadGrayImage(const fs::path& path) {
   ImageU8 gray;
   const bool is_jpeg = bytes.size() > 2 && bytes[0] == 0xFF && bytes[1] == 0xD8;
   if (is_jpeg && DecodeJpegLuma(bytes, &gray)) return gray;
-  const ImageU8 rgb = ToRgbOnWhite(ReadImage(path));
-  gray = ImageU8(rgb.width, rgb.height, 1);
+  return ToGray(ReadImage(path));
+}
+
+ImageU8 ToGray(const ImageU8& image) {
+  const ImageU8 rgb = ToRgbOnWhite(image);
+  ImageU8 gray(rgb.width, rgb.height, 1);
   const cv::Mat rgb_view(
       rgb.height, rgb.width, CV_8UC3, const_cast<uint8_t*>(rgb.pixels.data()));
   cv::Mat gray_view(gray.height, gray.width, CV_8UC1, gray.pixels.data());

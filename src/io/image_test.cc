@@ -77,11 +77,12 @@ TEST(ImageIoTest, GrayOfAJpegIsItsLumaWithinARoundingStep) {
   EXPECT_LT(num_different, gray.width * gray.height / 20);
 }
 
-TEST(ImageIoTest, GrayOfAPngIsTheWeightedSumOfItsRgbOnWhite) {
+TEST(ImageIoTest, GrayOfAPngIsToGrayTheWeightedSumOfItsRgbOnWhite) {
   const auto dir = testing::SharedPath("fixtures/vggt/preprocess_images");
   for (const char* name : {"img_a_640x480.png", "img_d_rgba_320x240.png"}) {
     const ImageU8 rgb = ToRgbOnWhite(ReadImage(dir / name));
     const ImageU8 gray = ReadGrayImage(dir / name);
+    EXPECT_EQ(gray.pixels, ToGray(ReadImage(dir / name)).pixels);
     ASSERT_EQ(gray.channels, 1);
     ASSERT_EQ(gray.width, rgb.width);
     for (int y = 0; y < gray.height; ++y) {

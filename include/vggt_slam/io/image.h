@@ -22,9 +22,13 @@ ImageU8 ReadImage(const std::filesystem::path& path);
 // grey yields its decoded luma plane (libjpeg's grey output: no chroma
 // decoding, about 3x faster than ReadImage); luma and the BT.601 weighting of
 // the decoded RGB differ by a rounding step on a few percent of the pixels.
-// Every other file (and a JPEG that libjpeg warns about, e.g. truncated) goes
-// through ReadImage, ToRgbOnWhite and OpenCV's RGB2GRAY. Throws as ReadImage.
+// Every other file (and a JPEG that libjpeg warns about, e.g. truncated) is
+// ToGray(ReadImage(path)). Throws as ReadImage.
 ImageU8 ReadGrayImage(const std::filesystem::path& path);
+
+// 1-channel grey of any decoded image: ToRgbOnWhite, then OpenCV's RGB2GRAY
+// (BT.601 weights in fixed point), as the authors' cv2.cvtColor.
+ImageU8 ToGray(const ImageU8& image);
 
 // Writes `image` in the format given by the extension of `path`, atomically
 // (a temporary sibling, then a rename). Throws InputError on failure.
