@@ -21,7 +21,7 @@ vggt_slam_add_test(export_interop_test SOURCES export_interop_test.cc
 # in src/ and benchmarks/, after this folder.
 set(VGGT_SLAM_TORCH_FREE_TARGETS
   frontend_submap_test
-  backend_sl4_test backend_sl4_factor_test backend_alignment_test
+  backend_sl4_test backend_sl4_factor_test backend_block_cholesky_test backend_alignment_test
   backend_submap_graph_test backend_reconstruction_test
   sim_noise_test sim_scene_test sim_sequence_test sim_simulator_test
   eval_association_test eval_metrics_test eval_evaluate_test eval_plot_test)
