@@ -416,8 +416,9 @@ struct SubmapGraph::Impl {
     return result;
   }
 
-  // 1/2 sum of squared residuals at the current values; with `linearise`,
-  // also the residuals and tangent Jacobians of every factor.
+  // 1/2 sum of squared residuals at the current values (infinite when a
+  // factor fails), leaving each factor's residual in `factors`; with
+  // `linearise`, also its tangent Jacobians.
   double EvaluateFactors(std::vector<LinearFactor>* factors,
                          bool linearise) const {
     using AmbientJacobian = Eigen::Matrix<double, 15, 16, Eigen::RowMajor>;
@@ -432,11 +433,14 @@ struct SubmapGraph::Impl {
       double* jacobians[2] = {
           linearise && factor.var_a >= 0 ? ambient[0].data() : nullptr,
           linearise && factor.var_b >= 0 ? ambient[1].data() : nullptr};
-      VGGT_SLAM_CHECK(costs[static_cast<size_t>(factor.edge)]->Evaluate(
-                          parameters,
-                          factor.residual.data(),
-                          linearise ? jacobians : nullptr),
-                      "between factor of edge " << factor.edge << " failed");
+      // A factor that cannot be evaluated (no principal logarithm) makes
+      // the point unusable, as a false return does in Ceres.
+      if (!costs[static_cast<size_t>(factor.edge)]->Evaluate(
+              parameters,
+              factor.residual.data(),
+              linearise ? jacobians : nullptr)) {
+        return std::numeric_limits<double>::infinity();
+      }
       cost += 0.5 * factor.residual.squaredNorm();
       BlockCholesky::Block* tangent[2] = {&factor.jacobian_a,
                                           &factor.jacobian_b};
@@ -527,6 +531,11 @@ struct SubmapGraph::Impl {
     result.solved = true;
     double cost = EvaluateFactors(&factors, true);
     result.initial_cost = cost;
+    result.final_cost = cost;
+    if (!std::isfinite(cost)) {
+      result.termination = "FAILURE: a factor fails at the initial values";
+      return result;
+    }
     assemble();
     double radius = 1.0 / options.solver.initial_lambda;
     double decrease_factor = 2.0;
@@ -613,6 +622,8 @@ struct SubmapGraph::Impl {
           for (size_t v = 0; v < variables.size(); ++v) {
             values[static_cast<size_t>(variables[v])] = saved[v];
           }
+          // The candidate overwrote the residuals the model needs.
+          EvaluateFactors(&factors, false);
         }
       }
       if (!accepted) {

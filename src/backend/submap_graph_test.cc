@@ -466,13 +466,13 @@ TEST(SubmapGraph, SmallCycleFirstThenTheComponentReachesTheWholeGraphOptimum) {
 // Nodes of a graph of 3.5 laps (keyframe k sees the place of k mod 21) with
 // loops from laps 2, 3 and 4 to the first, each closing a cycle through the
 // start (the benchmark's worst case, small), solved with `options`.
-std::vector<Eigen::Matrix4d> SolveLoopsToTheStart(
-    const BackendOptions& options,
-    std::string* termination,
-    double* total_cost = nullptr) {
+std::vector<Eigen::Matrix4d> SolveLoopsToTheStart(const BackendOptions& options,
+                                                  std::string* termination,
+                                                  double* total_cost = nullptr,
+                                                  double yaw_drift_rad = 0.02) {
   Scenario scenario;
   scenario.num_keyframes = 74;
-  scenario.yaw_drift_rad = 0.02;
+  scenario.yaw_drift_rad = yaw_drift_rad;
   const std::vector<SubmapPrediction> chain = PredictChain(scenario);
   SubmapGraph graph(options);
   for (const SubmapPrediction& submap : chain) graph.AddSubmap(submap);
@@ -504,26 +504,44 @@ double WorstDifference(const std::vector<Eigen::Matrix4d>& a,
   return worst;
 }
 
-TEST(SubmapGraph, BlockSparseEngineReachesCeresWholeGraphOptimum) {
-  // The default engine and solve (block-sparse, cycles only, a small new
-  // cycle first) against Ceres on the whole graph after every loop.
-  BackendOptions ours;
-  BackendOptions reference;
+// The default engine and solve (block-sparse, cycles only, a small new cycle
+// first) against Ceres on the whole graph after every loop, both stopped by
+// the step length only, so that both end at the optimum itself (cost
+// decreases vanish in round-off before the steps do).
+double WorstDifferenceToCeresOptimum(BackendOptions ours,
+                                     double yaw_drift_rad) {
+  BackendOptions reference = ours;
   reference.solver.engine = SolverEngine::kCeres;
   reference.solver.restrict_to_cycles = false;
   for (BackendOptions* options : {&ours, &reference}) {
-    // Only the step length stops them, so that both end at the optimum
-    // itself (cost decreases vanish in round-off before the steps do).
     options->solver.relative_function_tolerance = 0.0;
     options->solver.absolute_function_tolerance = 0.0;
     options->solver.parameter_tolerance = 1e-14;
   }
   std::string termination;
-  const double worst =
-      WorstDifference(SolveLoopsToTheStart(ours, &termination),
-                      SolveLoopsToTheStart(reference, &termination));
+  const std::vector<Eigen::Matrix4d> ours_result =
+      SolveLoopsToTheStart(ours, &termination, nullptr, yaw_drift_rad);
+  return WorstDifference(
+      ours_result,
+      SolveLoopsToTheStart(reference, &termination, nullptr, yaw_drift_rad));
+}
+
+TEST(SubmapGraph, BlockSparseEngineReachesCeresWholeGraphOptimum) {
+  const double worst = WorstDifferenceToCeresOptimum(BackendOptions(), 0.02);
   std::cout << "[block-sparse vs Ceres whole graph] max |H_ours - H_ceres| "
             << worst << "\n";
+  EXPECT_LT(worst, 1e-8);
+}
+
+TEST(SubmapGraph, BlockSparseEngineRecoversFromRejectedSteps) {
+  // 2.5 times the drift and next to no damping at the start: the first
+  // Gauss-Newton steps overshoot and are rejected. Legacy basis.
+  BackendOptions options;
+  options.basis = Sl4Basis::kLegacy;
+  options.solver.initial_lambda = 1e-12;
+  const double worst = WorstDifferenceToCeresOptimum(options, 0.05);
+  std::cout << "[block-sparse vs Ceres, rejected steps] max |dH| " << worst
+            << "\n";
   EXPECT_LT(worst, 1e-8);
 }
 
