@@ -160,6 +160,33 @@ SubmapUpdate CloseLoop(const Scenario& scenario,
   return graph->AddLoopClosureSubmap(loop, query, retrieved);
 }
 
+// A noise-free loop-closure submap [query, retrieved] (submap
+// `submap_index`), linked to the first regular node of each keyframe.
+SubmapUpdate CloseLoopBetween(const Scenario& scenario,
+                              const std::vector<SubmapPrediction>& chain,
+                              int submap_index,
+                              int query_keyframe,
+                              int retrieved_keyframe,
+                              SubmapGraph* graph) {
+  const auto link = [&](int keyframe) {
+    const int id = graph->NodesOfKeyframe(keyframe).front();
+    const GraphNode& node = graph->node(id);
+    return LoopLink{id,
+                    &chain[static_cast<size_t>(node.submap_index)]
+                         .frames[static_cast<size_t>(node.frame_index)]};
+  };
+  const SubmapUpdate update =
+      graph->AddLoopClosureSubmap(Predict(scenario,
+                                          submap_index,
+                                          {query_keyframe, retrieved_keyframe},
+                                          true,
+                                          0.0),
+                                  link(query_keyframe),
+                                  link(retrieved_keyframe));
+  EXPECT_TRUE(update.solve.converged) << update.solve.termination;
+  return update;
+}
+
 std::string Message(const std::function<void()>& run) {
   try {
     run();
@@ -410,23 +437,12 @@ TEST(SubmapGraph, SmallCycleFirstThenTheComponentReachesTheWholeGraphOptimum) {
     for (const SubmapPrediction& submap : chain) graph.AddSubmap(submap);
     int next_submap = static_cast<int>(chain.size());
     const auto close = [&](int query_keyframe, int retrieved_keyframe) {
-      const int query = graph.NodesOfKeyframe(query_keyframe).front();
-      const int retrieved = graph.NodesOfKeyframe(retrieved_keyframe).front();
-      const auto frame_of = [&](int id) {
-        const GraphNode& node = graph.node(id);
-        return &chain[static_cast<size_t>(node.submap_index)]
-                    .frames[static_cast<size_t>(node.frame_index)];
-      };
-      const SubmapUpdate update = graph.AddLoopClosureSubmap(
-          Predict(scenario,
-                  next_submap++,
-                  {query_keyframe, retrieved_keyframe},
-                  true,
-                  0.0),
-          {query, frame_of(query)},
-          {retrieved, frame_of(retrieved)});
-      EXPECT_TRUE(update.solve.converged) << update.solve.termination;
-      return update;
+      return CloseLoopBetween(scenario,
+                              chain,
+                              next_submap++,
+                              query_keyframe,
+                              retrieved_keyframe,
+                              &graph);
     };
     close(40, 1);
     const SubmapUpdate second = close(41, 37);
@@ -445,6 +461,107 @@ TEST(SubmapGraph, SmallCycleFirstThenTheComponentReachesTheWholeGraphOptimum) {
   std::cout << "[cycle first vs whole-graph solve] max |H_local - H_whole| "
             << worst << "\n";
   EXPECT_LT(worst, 1e-6);
+}
+
+// Nodes of a graph of 3.5 laps (keyframe k sees the place of k mod 21) with
+// loops from laps 2, 3 and 4 to the first, each closing a cycle through the
+// start (the benchmark's worst case, small), solved with `options`.
+std::vector<Eigen::Matrix4d> SolveLoopsToTheStart(const BackendOptions& options,
+                                                  std::string* termination,
+                                                  double* total_cost = nullptr,
+                                                  double yaw_drift_rad = 0.02) {
+  Scenario scenario;
+  scenario.num_keyframes = 74;
+  scenario.yaw_drift_rad = yaw_drift_rad;
+  const std::vector<SubmapPrediction> chain = PredictChain(scenario);
+  SubmapGraph graph(options);
+  for (const SubmapPrediction& submap : chain) graph.AddSubmap(submap);
+  int next_submap = static_cast<int>(chain.size());
+  for (int query_keyframe : {30, 50, 73}) {
+    *termination = CloseLoopBetween(scenario,
+                                    chain,
+                                    next_submap++,
+                                    query_keyframe,
+                                    query_keyframe % 21,
+                                    &graph)
+                       .solve.termination;
+  }
+  if (total_cost != nullptr) *total_cost = graph.TotalCost();
+  std::vector<Eigen::Matrix4d> world_from_node;
+  for (int n = 0; n < graph.num_nodes(); ++n) {
+    world_from_node.push_back(graph.WorldFromNode(n));
+  }
+  return world_from_node;
+}
+
+double WorstDifference(const std::vector<Eigen::Matrix4d>& a,
+                       const std::vector<Eigen::Matrix4d>& b) {
+  EXPECT_EQ(a.size(), b.size());
+  double worst = 0.0;
+  for (size_t n = 0; n < a.size() && n < b.size(); ++n) {
+    worst = std::max(worst, (a[n] - b[n]).cwiseAbs().maxCoeff());
+  }
+  return worst;
+}
+
+// The default engine and solve (block-sparse, cycles only, a small new cycle
+// first) against Ceres on the whole graph after every loop, both stopped by
+// the step length only, so that both end at the optimum itself (cost
+// decreases vanish in round-off before the steps do).
+double WorstDifferenceToCeresOptimum(BackendOptions ours,
+                                     double yaw_drift_rad) {
+  BackendOptions reference = ours;
+  reference.solver.engine = SolverEngine::kCeres;
+  reference.solver.restrict_to_cycles = false;
+  for (BackendOptions* options : {&ours, &reference}) {
+    options->solver.relative_function_tolerance = 0.0;
+    options->solver.absolute_function_tolerance = 0.0;
+    options->solver.parameter_tolerance = 1e-14;
+  }
+  std::string termination;
+  const std::vector<Eigen::Matrix4d> ours_result =
+      SolveLoopsToTheStart(ours, &termination, nullptr, yaw_drift_rad);
+  return WorstDifference(
+      ours_result,
+      SolveLoopsToTheStart(reference, &termination, nullptr, yaw_drift_rad));
+}
+
+TEST(SubmapGraph, BlockSparseEngineReachesCeresWholeGraphOptimum) {
+  const double worst = WorstDifferenceToCeresOptimum(BackendOptions(), 0.02);
+  std::cout << "[block-sparse vs Ceres whole graph] max |H_ours - H_ceres| "
+            << worst << "\n";
+  EXPECT_LT(worst, 1e-8);
+}
+
+TEST(SubmapGraph, BlockSparseEngineRecoversFromRejectedSteps) {
+  // 2.5 times the drift and next to no damping at the start: the first
+  // Gauss-Newton steps overshoot and are rejected. Legacy basis.
+  BackendOptions options;
+  options.basis = Sl4Basis::kLegacy;
+  options.solver.initial_lambda = 1e-12;
+  const double worst = WorstDifferenceToCeresOptimum(options, 0.05);
+  std::cout << "[block-sparse vs Ceres, rejected steps] max |dH| " << worst
+            << "\n";
+  EXPECT_LT(worst, 1e-8);
+}
+
+TEST(SubmapGraph, EnginesAgreeAtTheDefaultTolerances) {
+  // GTSAM's stopping rules end near the optimum, not on it (Ceres' own local
+  // and whole-graph solves then differ by a few 1e-3 here): the costs agree
+  // to the relative tolerance.
+  BackendOptions ceres;
+  ceres.solver.engine = SolverEngine::kCeres;
+  std::string ours_termination;
+  std::string ceres_termination;
+  double ours_cost = 0.0;
+  double ceres_cost = 0.0;
+  SolveLoopsToTheStart(BackendOptions(), &ours_termination, &ours_cost);
+  SolveLoopsToTheStart(ceres, &ceres_termination, &ceres_cost);
+  EXPECT_NE(ours_termination.find("CONVERGENCE"), std::string::npos)
+      << ours_termination;
+  EXPECT_NE(ours_termination.find("new cycle"), std::string::npos)
+      << ours_termination;
+  EXPECT_NEAR(ours_cost, ceres_cost, 1e-5 * ceres_cost);
 }
 
 TEST(SubmapGraph, OptimizeKeepsAConvergedGraph) {

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <opencv2/imgproc.hpp>
+#include <opencv2/core/mat.hpp>
 #include <optional>
 #include <sstream>
 
@@ -34,16 +34,6 @@ namespace {
 // Images smaller than this on a side are skipped: optical flow (21 px
 // windows, 3 pyramid levels) and the network's 14 px patches need more.
 constexpr int kMinImageSidePx = 32;
-
-// Grey 8-bit image for optical flow, alpha composited onto white first.
-cv::Mat GrayImage(const ImageU8& image) {
-  const ImageU8 rgb = ToRgbOnWhite(image);
-  const cv::Mat view(
-      rgb.height, rgb.width, CV_8UC3, const_cast<uint8_t*>(rgb.pixels.data()));
-  cv::Mat gray;
-  cv::cvtColor(view, gray, cv::COLOR_RGB2GRAY);
-  return gray;
-}
 
 // The run, top to bottom: list the images, start or resume the cache,
 // replay the cached submaps, then per input image decode, select keyframes,
@@ -261,9 +251,10 @@ void Pipeline::ProcessInput(int first_input) {
   for (int i = first_input; i < static_cast<int>(input_.images.size()); ++i) {
     const InputImage& input = input_.images[i];
     Timer timer;
+    // Grey for tracking; colour is decoded for keyframes only.
     ImageU8 image;
     try {
-      image = ReadImage(input.path);
+      image = ReadGrayImage(input.path);
       if (image.width < kMinImageSidePx || image.height < kMinImageSidePx) {
         VGGT_SLAM_THROW_INPUT("image " << input.path.string() << " is "
                                        << image.width << "x" << image.height
@@ -287,7 +278,10 @@ void Pipeline::ProcessInput(int first_input) {
     const bool resumed_keyframe =
         !keyframes_.empty() && i == keyframes_.back().input_index;
     if (!resumed_keyframe) ++result_.num_frames_read;
-    const cv::Mat gray = GrayImage(image);
+    const cv::Mat gray(image.height,
+                       image.width,
+                       CV_8UC1,
+                       const_cast<uint8_t*>(image.pixels.data()));
     // A change of image size cannot be tracked: it starts a new keyframe.
     if (selector == nullptr || image.width != keyframe_width ||
         image.height != keyframe_height) {
@@ -325,7 +319,9 @@ void Pipeline::ProcessInput(int first_input) {
       keyframe.image_name = input.name;
       keyframe.path = input.path;
       keyframe.timestamp_s = input.timestamp_s;
-      keyframe.image = std::move(image);
+      timer.Restart();
+      keyframe.image = ReadImage(input.path);
+      result_.timings.image_reading_s += timer.ElapsedSeconds();
       if (auto submap = assembler_.Add(std::move(keyframe))) {
         ProcessSubmap(std::move(*submap));
       }
