@@ -19,6 +19,12 @@ endif()
 
 find_package(benchmark REQUIRED)
 
+if(VGGT_SLAM_WITH_PE_CORE)
+  # Outside nn-only builds it also times the ranking of `vggt-slam query`.
+  target_link_libraries(pe_core_benchmark PRIVATE vggt_slam::pipeline)
+  target_compile_definitions(pe_core_benchmark PRIVATE VGGT_SLAM_BENCHMARK_QUERY=1)
+endif()
+
 # vggt_slam_add_benchmark(<name> SOURCES ... DEPS ...)
 function(vggt_slam_add_benchmark name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})

@@ -1,12 +1,13 @@
 // PE-Core CLIP with random weights (any config; default PE-Core-L14-336) on
 // this machine: image-embedding time per keyframe (preprocessed input, batch
 // of --images) and text-embedding latency (tokenizer + text tower, one text),
-// as wall clock and process CPU time, median of --repeats. Not a test; run by
-// hand (benchmarks/README.md):
+// as wall clock and process CPU time, median of --repeats; outside nn-only
+// builds also the ranking of `vggt-slam query` (pipeline/query.h) over
+// --keyframes unit embeddings. Not a test; run by hand (benchmarks/README.md):
 //
 //   pe_core_benchmark [--config models/configs/pe-core-l14-336.json]
 //                     [--threads N] [--images 8] [--repeats 3]
-//                     [--precision fp32|bf16]
+//                     [--precision fp32|bf16] [--keyframes 1000]
 #include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
 
@@ -24,6 +25,9 @@
 #include "vggt_slam/nn/clip_tokenizer.h"
 #include "vggt_slam/util/string.h"
 #include "weights.h"
+#ifdef VGGT_SLAM_BENCHMARK_QUERY
+#include "vggt_slam/pipeline/query.h"
+#endif
 
 namespace vggt_slam::nn {
 namespace {
@@ -69,7 +73,7 @@ int ParsePositive(const std::string& flag, const std::string& value) {
 int Main(int argc, char** argv) {
   std::string config_path = "models/configs/pe-core-l14-336.json";
   std::string precision = "fp32";
-  int threads = 0, images = 8, repeats = 3;
+  int threads = 0, images = 8, repeats = 3, keyframes = 1000;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
     if (flag == "--config") {
@@ -80,6 +84,8 @@ int Main(int argc, char** argv) {
       images = ParsePositive(flag, value);
     } else if (flag == "--repeats") {
       repeats = ParsePositive(flag, value);
+    } else if (flag == "--keyframes") {
+      keyframes = ParsePositive(flag, value);
     } else if (flag == "--precision") {
       precision = value;
     } else {
@@ -129,6 +135,24 @@ int Main(int argc, char** argv) {
       text.wall,
       text.cpu,
       tokenize.wall * 1e3);
+#ifdef VGGT_SLAM_BENCHMARK_QUERY
+  // What a query adds to the text embedding once the model is loaded.
+  DescriptorMatrix embeddings =
+      DescriptorMatrix::Random(keyframes, config.embedding_dim());
+  embeddings.rowwise().normalize();
+  std::vector<float> query(embeddings.row(0).data(),
+                           embeddings.row(0).data() + embeddings.cols());
+  const Timing rank =
+      Median(repeats, [&] { RankByCosine(embeddings, query, 5); });
+  std::printf(
+      "  ranking %d keyframes (top 5):  %.3f ms wall; query = text + "
+      "ranking: %.3f s wall\n",
+      keyframes,
+      rank.wall * 1e3,
+      text.wall + rank.wall);
+#else
+  (void)keyframes;
+#endif
   return 0;
 }
 

@@ -12,6 +12,7 @@ RunCommandFunction FindLinkedCommand(const std::string& name) {
       {"infer", RunInfer},
       {"match_score", RunMatchScore},
       {"model_info", RunModelInfo},
+      {"query", RunQuery},
       {"reconstruct", RunReconstruct},
       {"retrieve", RunRetrieve},
       {"simulate", RunSimulate},

@@ -64,6 +64,15 @@ int RunReconstruct(int argc, char** argv) {
                   options.retrieval_model_config,
                   "SALAD config JSON (models/configs/salad-*.json) [default: "
                   "built-in salad-dinov2-b14]");
+  app->add_option("--semantic_model_path",
+                  options.semantic_model_path,
+                  "PE-Core CLIP checkpoint (PE-Core-*.pt or safetensors): "
+                  "embed every keyframe into OUT/semantic/ for `vggt-slam "
+                  "query` [default: none, no embeddings]");
+  app->add_option("--semantic_model_config",
+                  options.semantic_model_config,
+                  "PE-Core config JSON (models/configs/pe-core-*.json) "
+                  "[default: built-in pe-core-l14-336]");
   app->add_option("--export_loop_plots",
                   options.export_loop_plots,
                   "Write a match plot of every loop candidate under "

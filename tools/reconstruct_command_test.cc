@@ -20,7 +20,10 @@
 #include <sstream>
 #include <thread>
 
+#include "vggt_slam/io/image.h"
+#include "vggt_slam/io/safetensors.h"
 #include "vggt_slam/io/trajectory.h"
+#include "vggt_slam/nn/pe_core.h"
 #include "vggt_slam/sim/noise.h"
 #include "vggt_slam/testing/testing.h"
 
@@ -662,6 +665,78 @@ TEST(ReconstructCommandTest, ResumeAfterSigkillGivesTheUninterruptedResult) {
   EXPECT_EQ(changed.exit_code, 1);
   EXPECT_EQ(CountLines(changed.err), 1) << changed.err;
   EXPECT_NE(changed.err.find("submap_size"), std::string::npos) << changed.err;
+}
+
+// Issue 13 item 4: --semantic_model_path embeds every keyframe once, in
+// keyframe order, as PeCoreEncoder embeds the image file itself; a resumed
+// run replays the cached embeddings and writes the same file.
+TEST(ReconstructCommandTest, SemanticEmbeddingsOfEveryKeyframeAreResumable) {
+  const fs::path images = ColourFolder("reconstruct_semantic_in", 0, 200, 4);
+  PeCoreOptions pe_core;
+  pe_core.model_path =
+      testing::SourceDir() / "tests/fixtures/pe_core/pe_core_tiny.weights.pt";
+  pe_core.model_config =
+      testing::SourceDir() / "models/configs/pe-core-tiny-test.json";
+  pe_core.device = ComputeDevice::kCpu;
+  const std::string common =
+      "reconstruct --quiet --device cpu --image_path " + Quoted(images) +
+      SimPredictor("none") + " --submap_size 3 --semantic_model_path " +
+      Quoted(pe_core.model_path) + " --semantic_model_config " +
+      Quoted(pe_core.model_config);
+  const fs::path out = testing::MakeTempDir("reconstruct_semantic_out");
+  const testing::CommandResult run =
+      Cli(common + " --output_path " + Quoted(out));
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json report = ReadJson(out / "report.json");
+  const int keyframes = report["counts"]["keyframes"].get<int>();
+  ASSERT_GE(report["counts"]["submaps"].get<int>(), 3);
+  EXPECT_GT(report["timings"]["total_s"]["semantic"].get<double>(), 0.0);
+  EXPECT_GT(report["timings"]["per_keyframe_s"]["semantic"].get<double>(), 0.0);
+  EXPECT_EQ(report["semantic"]["embeddings"], keyframes);
+  std::set<std::string> roles;
+  for (const json& file : report["model_files"]) roles.insert(file["role"]);
+  EXPECT_EQ(roles,
+            (std::set<std::string>{"semantic_config", "semantic_weights"}));
+
+  const fs::path path = out / "semantic" / "keyframe_embeddings.safetensors";
+  const std::string bytes = Slurp(path);
+  {
+    const auto file = SafetensorsFile::Open(path);
+    const json meta = json::parse(file->metadata().at("semantic"));
+    const PeCoreEncoder encoder(pe_core);
+    EXPECT_EQ(meta["model_id"], encoder.ModelId());
+    EXPECT_EQ(report["semantic"]["model_id"], encoder.ModelId());
+    const TensorView& view = file->Get("embeddings");
+    ASSERT_EQ(view.shape, (std::vector<int64_t>{keyframes, 32}));
+    ASSERT_EQ(meta["keyframes"].size(), static_cast<size_t>(keyframes));
+    const auto* rows = reinterpret_cast<const float*>(view.data);
+    for (int k = 0; k < keyframes; ++k) {
+      const json& row = meta["keyframes"][k];
+      EXPECT_EQ(row["keyframe_index"], k);
+      const std::vector<float> expected =
+          encoder
+              .EmbedImages(
+                  {ReadImage(images / row["image_name"].get<std::string>())})
+              .front();
+      double norm = 0.0;
+      for (int d = 0; d < 32; ++d) {
+        EXPECT_NEAR(rows[k * 32 + d], expected[d], 1e-6) << k << " " << d;
+        norm += rows[k * 32 + d] * rows[k * 32 + d];
+      }
+      EXPECT_NEAR(norm, 1.0, 1e-5) << k;
+    }
+  }
+  // The last submap is recomputed, the others replayed from the cache.
+  const int submaps = report["counts"]["submaps"].get<int>();
+  char last[64];
+  std::snprintf(last, sizeof(last), "submap_%06d.safetensors", submaps - 1);
+  ASSERT_TRUE(fs::remove(out / "cache" / last));
+  const testing::CommandResult resumed =
+      Cli(common + " --output_path " + Quoted(out) + " --resume 1");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(ReadJson(out / "report.json")["counts"]["resumed_submaps"],
+            submaps - 1);
+  EXPECT_EQ(Slurp(path), bytes);
 }
 
 // Acceptance 4: bad inputs. Errors are one line naming the file, exit 1;

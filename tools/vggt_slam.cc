@@ -38,6 +38,7 @@ const std::vector<Command> kCommands = {
     {"infer", "run VGGT on images as one submap, write its predictions"},
     {"match_score", "loop-closure match score of two images (VGGT attention)"},
     {"model_info", "validate a VGGT checkpoint, count its parameters"},
+    {"query", "rank a reconstruction's keyframes by a text (PE-Core CLIP)"},
     {"reconstruct", "images in, COLMAP model + dense PLY + trajectory out"},
     {"retrieve", "SALAD descriptors of images and each one's nearest others"},
     {"simulate",

@@ -1,8 +1,8 @@
 # Module pipeline: `vggt-slam reconstruct` (docs/pipeline.md): input listing,
 # submap assembly, the VGGT and simulator predictors, the per-submap cache,
-# orchestration and the report; the SALAD adapters (the one place where nn
-# meets the frontend interfaces, beside the VGGT one) and the `simulate` driver
-# that feeds the simulator to the back end.
+# orchestration and the report; the SALAD and PE-Core adapters (the one place
+# where nn meets the frontend interfaces, beside the VGGT one), `query` and the
+# `simulate` driver that feeds the simulator to the back end.
 vggt_slam_add_library(pipeline
   SOURCES
     image_input.cc
@@ -20,6 +20,9 @@ vggt_slam_add_library(pipeline
     image_retrieval.cc
     simulate.cc
     match_plot.cc
+    float_matrix_tensor.cc
+    keyframe_embeddings.cc
+    query.cc
   PUBLIC_DEPS
     vggt_slam::backend
     vggt_slam::eval
@@ -65,3 +68,8 @@ vggt_slam_add_test(pipeline_keyframe_store_test SOURCES keyframe_store_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
 vggt_slam_add_test(pipeline_loop_closer_test SOURCES loop_closer_test.cc
   DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_keyframe_embeddings_test
+  SOURCES keyframe_embeddings_test.cc
+  DEPS vggt_slam::pipeline vggt_slam::io LABELS unit)
+vggt_slam_add_test(pipeline_query_test SOURCES query_test.cc
+  DEPS vggt_slam::pipeline vggt_slam::io nlohmann_json::nlohmann_json LABELS unit)

@@ -7,6 +7,7 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 
+#include "float_matrix_tensor.h"
 #include "loop_attempt_json.h"
 #include "vggt_slam/io/safetensors.h"
 #include "vggt_slam/pipeline/options_json.h"
@@ -196,12 +197,11 @@ void WriteSubmapRecord(const fs::path& path, const SubmapRecord& record) {
     frames.push_back(meta);
   }
   if (record.descriptors.rows() > 0) {
+    tensors.push_back(FloatMatrixTensor("descriptors", record.descriptors));
+  }
+  if (record.semantic_embeddings.rows() > 0) {
     tensors.push_back(
-        MakeTensor("descriptors",
-                   DType::kF32,
-                   {record.descriptors.rows(), record.descriptors.cols()},
-                   record.descriptors.data(),
-                   static_cast<size_t>(record.descriptors.size())));
+        FloatMatrixTensor("semantic_embeddings", record.semantic_embeddings));
   }
   const json loops = record.loops;
   json loop_submaps = json::array();
@@ -229,7 +229,8 @@ void WriteSubmapRecord(const fs::path& path, const SubmapRecord& record) {
                       {{"preprocess_s", record.preprocess_s},
                        {"network_s", record.network_s},
                        {"retrieval_s", record.retrieval_s},
-                       {"verification_s", record.verification_s}}}};
+                       {"verification_s", record.verification_s},
+                       {"semantic_s", record.semantic_s}}}};
   WriteSafetensors(path, tensors, {{"record", meta.dump()}});
 }
 
@@ -252,13 +253,15 @@ SubmapRecord ReadSubmapRecord(const fs::path& path) {
     }
     const int64_t dim = meta.at("descriptor_dim").get<int64_t>();
     if (file->Contains("descriptors")) {
-      const TensorView& view =
+      record.descriptors = FloatMatrixFromView(
           Expect(*file,
                  "descriptors",
                  DType::kF32,
-                 {static_cast<int64_t>(frames.size()), dim});
-      record.descriptors.resize(view.shape[0], view.shape[1]);
-      std::memcpy(record.descriptors.data(), view.data, view.num_bytes);
+                 {static_cast<int64_t>(frames.size()), dim}));
+    }
+    if (file->Contains("semantic_embeddings")) {
+      record.semantic_embeddings = FloatMatrixFromView(
+          Expect(*file, "semantic_embeddings", DType::kF32, {-1, -1}));
     }
     record.loops = meta.at("loops").get<std::vector<LoopAttempt>>();
     const json& loop_submaps = meta.at("loop_submaps");
@@ -281,6 +284,7 @@ SubmapRecord ReadSubmapRecord(const fs::path& path) {
     record.network_s = timings.at("network_s").get<double>();
     record.retrieval_s = timings.at("retrieval_s").get<double>();
     record.verification_s = timings.at("verification_s").get<double>();
+    record.semantic_s = timings.at("semantic_s").get<double>();
   } catch (const json::exception& error) {
     ThrowCorrupt(path, error.what());
   }
@@ -346,7 +350,8 @@ json RunFingerprint(const ReconstructOptions& options,
                     const std::vector<std::string>& image_names,
                     const std::vector<ModelFile>& model_files,
                     const std::string& predictor,
-                    const std::string& retrieval) {
+                    const std::string& retrieval,
+                    const std::string& semantic) {
   json settings = ToJson(options);
   // Where the run reads and writes, what only the exports use, and the
   // thread count may change between a run and its resumption.
@@ -366,7 +371,8 @@ json RunFingerprint(const ReconstructOptions& options,
           {"images", {{"count", image_names.size()}, {"names_fnv1a", hash}}},
           {"model_sha256", models},
           {"predictor", predictor},
-          {"retrieval", retrieval}};
+          {"retrieval", retrieval},
+          {"semantic", semantic}};
 }
 
 void WriteRunManifest(const fs::path& cache_dir, const json& fingerprint) {

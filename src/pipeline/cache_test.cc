@@ -90,6 +90,7 @@ TEST(Cache, RecordRoundTripsExactly) {
   }
   ReduceForCache(&record.prediction);
   record.descriptors = DescriptorMatrix::Random(3, 6);
+  record.semantic_embeddings = DescriptorMatrix::Random(2, 5);
   LoopAttempt rejected;
   rejected.query_submap = 4;
   rejected.query_frame = 1;
@@ -118,6 +119,7 @@ TEST(Cache, RecordRoundTripsExactly) {
   record.fallbacks = {"12 pixels with non-finite depth or confidence set to 0"};
   record.network_s = 1.25;
   record.verification_s = 0.5;
+  record.semantic_s = 0.125;
 
   const fs::path dir = testing::MakeTempDir("cache_round_trip");
   const fs::path path = SubmapCachePath(dir, 4);
@@ -137,6 +139,8 @@ TEST(Cache, RecordRoundTripsExactly) {
     EXPECT_EQ(read.frame_info[f].original_width, 640);
   }
   EXPECT_TRUE(read.descriptors == record.descriptors);
+  EXPECT_TRUE(read.semantic_embeddings == record.semantic_embeddings);
+  EXPECT_EQ(read.semantic_s, 0.125);
   ASSERT_EQ(read.loops.size(), 2u);
   EXPECT_EQ(read.loops[1].alpha, accepted.alpha);
   EXPECT_EQ(read.loops[0].distance, rejected.distance);
@@ -197,7 +201,7 @@ TEST(RunManifest, SameRunResumesAndTheFirstDifferenceIsNamed) {
   const std::vector<std::string> names = {"a.png", "b.png"};
   const std::vector<ModelFile> models = {{"vggt_weights", "/w", 1, "ab"}};
   const nlohmann::json fingerprint =
-      RunFingerprint(FingerprintOptions(), names, models, "sim", "truth");
+      RunFingerprint(FingerprintOptions(), names, models, "sim", "truth", "");
   EXPECT_FALSE(HasRunManifest(cache));
   WriteRunManifest(cache, fingerprint);
   EXPECT_TRUE(HasRunManifest(cache));
@@ -211,20 +215,25 @@ TEST(RunManifest, SameRunResumesAndTheFirstDifferenceIsNamed) {
   moved.resume = true;
   moved.vggt.num_threads = 7;
   EXPECT_EQ(
-      ResumeError(cache, RunFingerprint(moved, names, models, "sim", "truth")),
+      ResumeError(cache,
+                  RunFingerprint(moved, names, models, "sim", "truth", "")),
       "");
 
   ReconstructOptions sigma = FingerprintOptions();
   sigma.backend.sigma = 0.1;
   EXPECT_EQ(
-      ResumeError(cache, RunFingerprint(sigma, names, models, "sim", "truth")),
+      ResumeError(cache,
+                  RunFingerprint(sigma, names, models, "sim", "truth", "")),
       "cannot resume the run in /data/out: options.backend.sigma (cached "
       "run: 0.05, now: 0.1) differs; use the same options, or start "
       "over with --overwrite 1");
-  const std::string renamed = ResumeError(
-      cache,
-      RunFingerprint(
-          FingerprintOptions(), {"a.png", "c.png"}, models, "sim", "truth"));
+  const std::string renamed = ResumeError(cache,
+                                          RunFingerprint(FingerprintOptions(),
+                                                         {"a.png", "c.png"},
+                                                         models,
+                                                         "sim",
+                                                         "truth",
+                                                         ""));
   EXPECT_NE(renamed.find("images.names_fnv1a"), std::string::npos) << renamed;
   const std::string other_model =
       ResumeError(cache,
@@ -232,16 +241,26 @@ TEST(RunManifest, SameRunResumesAndTheFirstDifferenceIsNamed) {
                                  names,
                                  {{"vggt_weights", "/w", 1, "cd"}},
                                  "sim",
-                                 "truth"));
+                                 "truth",
+                                 ""));
   EXPECT_NE(other_model.find("model_sha256.vggt_weights (cached run: \"ab\""),
             std::string::npos)
       << other_model;
+  // Keyframe embeddings of another model (or none) are not resumed.
+  const std::string other_semantic = ResumeError(
+      cache,
+      RunFingerprint(
+          FingerprintOptions(), names, models, "sim", "truth", "pe@1234"));
+  EXPECT_NE(
+      other_semantic.find("semantic (cached run: \"\", now: \"pe@1234\")"),
+      std::string::npos)
+      << other_semantic;
 }
 
 TEST(RunManifest, UnreadableOrOlderManifestsAreRefused) {
   const fs::path cache = testing::MakeTempDir("run_manifest_bad");
   const nlohmann::json fingerprint =
-      RunFingerprint(FingerprintOptions(), {"a.png"}, {}, "sim", "");
+      RunFingerprint(FingerprintOptions(), {"a.png"}, {}, "sim", "", "");
   WriteFileAtomically(cache / "run.json",
                       [](std::ostream& out) { out << "{broken"; });
   EXPECT_NE(ResumeError(cache, fingerprint).find("is unreadable"),

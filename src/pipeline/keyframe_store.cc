@@ -19,6 +19,16 @@ KeyframeImage KeyframeStore::Load(int index) const {
   return keyframe;
 }
 
+const ImageU8& DecodedPixels(const KeyframeImage* frame) {
+  VGGT_SLAM_CHECK(frame != nullptr, "null keyframe");
+  if (frame->image.empty()) {
+    VGGT_SLAM_THROW_INPUT("keyframe " << frame->keyframe_index << " ("
+                                      << frame->image_name
+                                      << ") has no decoded image");
+  }
+  return frame->image;
+}
+
 void KeyframeStore::AddSubmap(std::vector<int> keyframe_indices) {
   submap_keyframes_.push_back(std::move(keyframe_indices));
 }

@@ -43,6 +43,10 @@ class KeyframeStore {
   std::vector<std::vector<int>> submap_keyframes_;
 };
 
+// The decoded pixels of a keyframe handed to a network adapter. Throws
+// InputError naming the keyframe when it has none.
+const ImageU8& DecodedPixels(const KeyframeImage* frame);
+
 // The network-ready copy of a prediction of `frames`, used for every submap
 // and loop pair: repaired (RepairPrediction, one line per repair appended to
 // `fallbacks`), with --intrinsics on each frame's grid for --camera_model

@@ -301,7 +301,9 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReconstructOptions,
                                                 retrieval_model_path,
                                                 retrieval_model_config,
                                                 salad_input,
-                                                sim)
+                                                sim,
+                                                semantic_model_path,
+                                                semantic_model_config)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(MotionKeyframeOptions,
                                                 min_translation_m,
                                                 min_rotation_deg)

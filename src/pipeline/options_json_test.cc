@@ -134,6 +134,8 @@ ReconstructOptions NonDefaultReconstructOptions() {
   options.sim.dataset_format = DatasetFormat::kTum;
   options.sim.noise = SimNoiseOptions::Vggt();
   options.sim.seed = 7;
+  options.semantic_model_path = "/models/PE-Core-L14-336.pt";
+  options.semantic_model_config = "/models/pe-core-l14-336.json";
   return options;
 }
 

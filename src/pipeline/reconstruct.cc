@@ -14,6 +14,7 @@
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/nn/precision.h"
 #include "vggt_slam/nn/preprocess.h"
+#include "vggt_slam/pipeline/keyframe_embeddings.h"
 #include "vggt_slam/pipeline/report.h"
 #include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/pipeline/submap_assembler.h"
@@ -44,6 +45,9 @@ cv::Mat GrayImage(const ImageU8& image) {
   cv::cvtColor(view, gray, cv::COLOR_RGB2GRAY);
   return gray;
 }
+
+// The frames of regular submap k that it adds: all but the overlap frame.
+int FirstNewFrame(int submap_index) { return submap_index == 0 ? 0 : 1; }
 
 // The run, top to bottom: list the images, start or resume the cache,
 // replay the cached submaps, then per input image decode, select keyframes,
@@ -79,6 +83,23 @@ class Pipeline {
       database_ = std::make_unique<DescriptorDatabase>(extractor->dimension(),
                                                        retrieval);
     }
+    if (!options.semantic_model_path.empty()) {
+      PeCoreOptions pe_core;
+      pe_core.model_path = options.semantic_model_path;
+      pe_core.model_config = options.semantic_model_config;
+      pe_core.device = options.vggt.device;
+      pe_core.num_threads = options.vggt.num_threads;
+      semantic_ = std::make_unique<KeyframeEmbedder>(pe_core);
+      result_.semantic.model = semantic_->Describe();
+      result_.semantic.model_id = semantic_->ModelId();
+      embeddings_.model_id = semantic_->ModelId();
+      embeddings_.config_name = semantic_->ConfigName();
+      embeddings_.model_path = fs::absolute(options.semantic_model_path);
+      if (!options.semantic_model_config.empty()) {
+        embeddings_.model_config = fs::absolute(options.semantic_model_config);
+      }
+      embeddings_.embeddings.resize(0, semantic_->dimension());
+    }
   }
 
   ReconstructResult Run();
@@ -93,13 +114,18 @@ class Pipeline {
   void AddToGraph(SubmapRecord* record,
                   const std::vector<KeyframeImage>* live,
                   SubmapSummary* summary);
+  // Appends the record's embeddings (of its new keyframes) to embeddings_.
+  void AddEmbeddings(const SubmapRecord& record);
   void Export();
+  void WriteEmbeddings();
   std::string StatusLine() const;
 
   const ReconstructOptions& options_;
   SubmapPredictor& predictor_;
   DescriptorExtractor* extractor_;
   std::unique_ptr<DescriptorDatabase> database_;
+  std::unique_ptr<KeyframeEmbedder> semantic_;  // null: no embeddings
+  KeyframeEmbeddings embeddings_;
   SubmapGraph graph_;
   SubmapAssembler<KeyframeImage> assembler_;
   ImageInputList input_;
@@ -124,6 +150,9 @@ ReconstructResult Pipeline::Run() {
                      " other files skipped"
                : ""));
   LogInfo("reconstruct: predictor " + result_.predictor);
+  if (semantic_ != nullptr) {
+    LogInfo("reconstruct: keyframe embeddings " + result_.semantic.model);
+  }
   if (extractor_ == nullptr) {
     LogInfo("reconstruct: loop closure off (" + result_.retrieval + ")");
   } else {
@@ -165,6 +194,7 @@ ReconstructResult Pipeline::Run() {
                              "--min_disparity");
   }
   Export();
+  if (semantic_ != nullptr) WriteEmbeddings();
   result_.num_keyframes = keyframes_.size();
   result_.num_nodes = graph_.num_nodes();
   result_.num_edges = graph_.num_edges();
@@ -188,7 +218,8 @@ void Pipeline::PrepareOutput() {
                      names,
                      result_.provenance.model_files,
                      result_.predictor,
-                     result_.retrieval);
+                     result_.retrieval,
+                     result_.semantic.model_id);
   if (options_.resume && HasRunManifest(cache_dir_)) {
     CheckRunManifest(cache_dir_, fingerprint, options_.output_path);
     CreateWritableDirectory(cache_dir_);
@@ -203,6 +234,8 @@ void Pipeline::PrepareOutput() {
     VGGT_SLAM_THROW_INPUT("cannot remove the old cache "
                           << cache_dir_.string() << ": " << error.message());
   }
+  // Embeddings of an earlier run in this folder would not match this one.
+  fs::remove(KeyframeEmbeddingsPath(options_.output_path), error);
   CreateWritableDirectory(cache_dir_);
   WriteRunManifest(cache_dir_, fingerprint);
 }
@@ -360,6 +393,13 @@ void Pipeline::ProcessSubmap(std::vector<KeyframeImage> frames) {
     record.descriptors = extractor_->Extract(pointers);
     record.retrieval_s = timer.ElapsedSeconds();
   }
+  if (semantic_ != nullptr) {
+    const Timer timer;
+    record.semantic_embeddings =
+        semantic_->Embed({pointers.begin() + FirstNewFrame(k), pointers.end()});
+    record.semantic_s = timer.ElapsedSeconds();
+  }
+  result_.timings.semantic_s += record.semantic_s;
   result_.timings.preprocessing_s += timing.preprocess_s;
   result_.timings.network_s += timing.network_s;
   result_.timings.retrieval_s += record.retrieval_s;
@@ -387,6 +427,7 @@ void Pipeline::AddToGraph(SubmapRecord* record,
     keyframe_indices.push_back(frame.keyframe_index);
   }
   keyframes_.AddSubmap(keyframe_indices);
+  if (semantic_ != nullptr) AddEmbeddings(*record);
   summary->submap_index = k;
   summary->first_keyframe = keyframe_indices.front();
   summary->last_keyframe = keyframe_indices.back();
@@ -429,6 +470,44 @@ void Pipeline::AddToGraph(SubmapRecord* record,
   result_.num_submaps = static_cast<int>(result_.submaps.size());
 
   LogInfo(SubmapLogLine(*summary, record->loops, database_ != nullptr));
+}
+
+void Pipeline::AddEmbeddings(const SubmapRecord& record) {
+  const int k = record.prediction.submap_index;
+  const std::vector<FramePrediction>& frames = record.prediction.frames;
+  const int first = FirstNewFrame(k);
+  const DescriptorMatrix& rows = record.semantic_embeddings;
+  if (rows.rows() != static_cast<int>(frames.size()) - first ||
+      rows.cols() != embeddings_.embeddings.cols()) {
+    VGGT_SLAM_THROW_INPUT(
+        "cache file " << SubmapCachePath(cache_dir_, k).string() << " has "
+                      << rows.rows() << "x" << rows.cols()
+                      << " keyframe embeddings for " << frames.size() - first
+                      << " new keyframes of " << embeddings_.embeddings.cols()
+                      << " dimensions; delete it to recompute that "
+                         "submap, or start over with --overwrite 1");
+  }
+  DescriptorMatrix& all = embeddings_.embeddings;
+  const Eigen::Index before = all.rows();
+  all.conservativeResize(before + rows.rows(), Eigen::NoChange);
+  all.bottomRows(rows.rows()) = rows;
+  for (int f = first; f < static_cast<int>(frames.size()); ++f) {
+    const KeyframeInfo& info = keyframes_.at(frames[f].keyframe_index);
+    embeddings_.keyframes.push_back(
+        {frames[f].keyframe_index, info.name, fs::absolute(info.path), k, f});
+  }
+}
+
+void Pipeline::WriteEmbeddings() {
+  const Timer timer;
+  result_.semantic.path = KeyframeEmbeddingsPath(options_.output_path);
+  result_.semantic.num_embeddings =
+      static_cast<int>(embeddings_.keyframes.size());
+  WriteKeyframeEmbeddings(result_.semantic.path, embeddings_);
+  result_.timings.semantic_s += timer.ElapsedSeconds();
+  LogInfo("reconstruct: wrote " + result_.semantic.path.string() + " (" +
+          std::to_string(result_.semantic.num_embeddings) +
+          " keyframe embeddings)");
 }
 
 void Pipeline::Export() {
@@ -546,6 +625,11 @@ bool ReconstructOptions::Check(std::string* why) const {
       "--intrinsics",
       "none",
       "fx,fy,cx,cy with fx, fy > 0 for --camera_model known");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      semantic_model_config.empty() || !semantic_model_path.empty(),
+      "--semantic_model_config",
+      semantic_model_config.string(),
+      "given only with --semantic_model_path");
   if (predictor == PredictorKind::kSim) VGGT_SLAM_CHECK_NESTED_OPTIONS(sim);
   return true;
 }
@@ -585,6 +669,13 @@ ReconstructResult Reconstruct(const ReconstructOptions& options,
           provenance.model_files, recorded->files, recorded->source);
     }
   };
+  const auto add_model = [&](const char* role, const fs::path& path) {
+    if (!path.empty()) {
+      provenance.model_files.push_back(DescribeModelFile(role, path));
+    }
+  };
+  add_model("semantic_config", options.semantic_model_config);
+  add_model("semantic_weights", options.semantic_model_path);
   if (options.predictor == PredictorKind::kSim) {
     check_models();
     SimSubmapPredictor predictor(options.sim);
@@ -593,23 +684,13 @@ ReconstructResult Reconstruct(const ReconstructOptions& options,
   }
   // The small files first, so that a changed one fails before the network
   // loads.
-  if (!options.vggt.model_config.empty()) {
-    provenance.model_files.push_back(
-        DescribeModelFile("vggt_config", options.vggt.model_config));
-  }
-  if (!options.retrieval_model_path.empty()) {
-    provenance.model_files.push_back(
-        DescribeModelFile("salad_weights", options.retrieval_model_path));
-  }
-  if (!options.retrieval_model_config.empty()) {
-    provenance.model_files.push_back(
-        DescribeModelFile("salad_config", options.retrieval_model_config));
-  }
+  add_model("vggt_config", options.vggt.model_config);
+  add_model("salad_weights", options.retrieval_model_path);
+  add_model("salad_config", options.retrieval_model_config);
   MatchScoreOptions match;
   match.formula = options.match_formula;
   VggtSubmapPredictor predictor(options.vggt, options.match_layer, match);
-  provenance.model_files.push_back(
-      DescribeModelFile("vggt_weights", predictor.weights_path()));
+  add_model("vggt_weights", predictor.weights_path());
   check_models();
   provenance.resolved = predictor.ResolvedSettings();
   if (options.export_loop_plots) {

@@ -44,6 +44,7 @@ json TimingsJson(const StageTimings& timings, int num_keyframes) {
       {"retrieval", timings.retrieval_s},
       {"verification", timings.verification_s},
       {"optimisation", timings.optimisation_s},
+      {"semantic", timings.semantic_s},
       {"cache", timings.cache_s},
       {"export", timings.export_s},
       {"total", timings.total_s}};
@@ -137,6 +138,13 @@ std::string ReconstructReportJson(const ReconstructOptions& options,
       {"model_files", ModelFilesJson(result.provenance.model_files)},
       {"predictor", result.predictor},
       {"retrieval", result.retrieval},
+      {"semantic",
+       result.semantic.model.empty()
+           ? json(nullptr)
+           : json{{"model", result.semantic.model},
+                  {"model_id", result.semantic.model_id},
+                  {"embeddings", result.semantic.num_embeddings},
+                  {"path", result.semantic.path.string()}}},
       {"counts",
        {{"images_listed", result.num_listed},
         {"images", result.num_images},

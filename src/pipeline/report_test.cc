@@ -115,9 +115,10 @@ ReconstructResult HandResult() {
   t.retrieval_s = 0.25;
   t.verification_s = 3.0;
   t.optimisation_s = 1.5;
+  t.semantic_s = 2.0;
   t.cache_s = 0.75;
   t.export_s = 4.0;
-  t.total_s = 44.0;  // the stages above plus 1 s of untimed work
+  t.total_s = 46.0;  // the stages above plus 1 s of untimed work
   result.peak_rss_bytes = size_t{3} << 30;
   result.peak_cuda_bytes = size_t{5} << 30;
   result.cache_bytes = 123456789;
@@ -290,6 +291,7 @@ TEST(Report, TimingsPerKeyframeAreTotalsOverKeyframes) {
                           "retrieval",
                           "verification",
                           "optimisation",
+                          "semantic",
                           "cache",
                           "export"};
   double stage_sum = 0.0;
@@ -301,15 +303,34 @@ TEST(Report, TimingsPerKeyframeAreTotalsOverKeyframes) {
                      total.at(stage).get<double>() / 20.0)
         << stage;
   }
-  // The nine stages are the hand-set 43 s; the total keeps its own value
+  // The ten stages are the hand-set 45 s; the total keeps its own value
   // (untimed work), and is not below the stages' sum.
-  EXPECT_DOUBLE_EQ(stage_sum, 43.0);
-  EXPECT_DOUBLE_EQ(stage_sum_per_keyframe, 43.0 / 20.0);
-  EXPECT_EQ(total.at("total"), 44.0);
-  EXPECT_DOUBLE_EQ(per_keyframe.at("total").get<double>(), 44.0 / 20.0);
+  EXPECT_DOUBLE_EQ(stage_sum, 45.0);
+  EXPECT_DOUBLE_EQ(stage_sum_per_keyframe, 45.0 / 20.0);
+  EXPECT_EQ(total.at("total"), 46.0);
+  EXPECT_DOUBLE_EQ(per_keyframe.at("total").get<double>(), 46.0 / 20.0);
   EXPECT_EQ(total.at("network"), 30.0);
-  EXPECT_EQ(total.size(), 10u);
-  EXPECT_EQ(per_keyframe.size(), 10u);
+  EXPECT_EQ(total.at("semantic"), 2.0);
+  EXPECT_EQ(total.size(), 11u);
+  EXPECT_EQ(per_keyframe.size(), 11u);
+}
+
+// The keyframe embeddings' section: null when off, else the model and count.
+TEST(Report, SemanticSectionWhenEmbeddingsAreOn) {
+  ReconstructResult result = HandResult();
+  EXPECT_TRUE(json::parse(ReconstructReportJson(SimOptions(), result))
+                  .at("semantic")
+                  .is_null());
+  result.semantic.model = "PE-Core pe-core-tiny-test, cpu, fp32";
+  result.semantic.model_id = "pe-core-tiny-test@0123456789abcdef";
+  result.semantic.num_embeddings = 20;
+  result.semantic.path = "/tmp/out/semantic/keyframe_embeddings.safetensors";
+  const json semantic =
+      json::parse(ReconstructReportJson(SimOptions(), result)).at("semantic");
+  EXPECT_EQ(semantic.at("model_id"), "pe-core-tiny-test@0123456789abcdef");
+  EXPECT_EQ(semantic.at("embeddings"), 20);
+  EXPECT_EQ(semantic.at("path"),
+            "/tmp/out/semantic/keyframe_embeddings.safetensors");
 }
 
 TEST(Report, NoKeyframesGivesZeroNotNan) {

@@ -1,5 +1,6 @@
 #include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 
+#include "keyframe_store.h"
 #include "vggt_slam/nn/preprocess.h"
 #include "vggt_slam/util/error.h"
 
@@ -37,15 +38,9 @@ DescriptorMatrix SaladDescriptorExtractor::Extract(
   std::vector<ImageU8> images;
   images.reserve(frames.size());
   for (const KeyframeImage* frame : frames) {
-    VGGT_SLAM_CHECK(frame != nullptr, "null keyframe");
-    if (frame->image.empty()) {
-      VGGT_SLAM_THROW_INPUT("keyframe " << frame->keyframe_index << " ("
-                                        << frame->image_name
-                                        << ") has no decoded image");
-    }
-    images.push_back(input_ == SaladInput::kVggtCrop
-                         ? PreprocessImageU8(frame->image)
-                         : frame->image);
+    const ImageU8& image = DecodedPixels(frame);
+    images.push_back(input_ == SaladInput::kVggtCrop ? PreprocessImageU8(image)
+                                                     : image);
   }
   const SaladDescriptors rows = predictor_->Describe(images);
   for (size_t i = 0; i < rows.size(); ++i) {

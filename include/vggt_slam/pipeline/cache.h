@@ -9,6 +9,8 @@
 //   frames.F.cam_from_world                F64 (4, 4)
 //   frames.F.intrinsics                    F64 (3, 3)
 //   descriptors                            F32 (frames, dim), when retrieval
+//   semantic_embeddings                    F32 (new frames, dim), with
+//                                          --semantic_model_path
 //   loops.J.frames.F.*                     the accepted loop pairs, as above
 // and the rest (names, stamps, loop attempts, timings) as JSON in the
 // metadata entry "record".
@@ -69,6 +71,9 @@ struct SubmapRecord {
   SubmapPrediction prediction;              // reduced, with ReduceForCache
   std::vector<CachedFrameInfo> frame_info;  // one per prediction frame
   DescriptorMatrix descriptors;  // one row per frame; 0 rows without retrieval
+  // PE-Core embeddings of the submap's new keyframes (all frames but the
+  // overlap frame; every frame of submap 0); 0 rows when off.
+  DescriptorMatrix semantic_embeddings;
   std::vector<LoopAttempt> loops;
   // The 2-frame predictions of the accepted loops, in the order of `loops`.
   std::vector<SubmapPrediction> loop_submaps;
@@ -79,6 +84,7 @@ struct SubmapRecord {
   double network_s = 0.0;
   double retrieval_s = 0.0;
   double verification_s = 0.0;
+  double semantic_s = 0.0;
 };
 
 // cache_dir/submap_NNNNNN.safetensors
@@ -105,11 +111,13 @@ FramePrediction ReadCachedFrame(const std::filesystem::path& path, int frame);
 
 struct ReconstructOptions;
 
+// `semantic` is the embedding model's ModelId(), "" when off.
 nlohmann::json RunFingerprint(const ReconstructOptions& options,
                               const std::vector<std::string>& image_names,
                               const std::vector<ModelFile>& model_files,
                               const std::string& predictor,
-                              const std::string& retrieval);
+                              const std::string& retrieval,
+                              const std::string& semantic);
 
 // Starts a cache: writes run.json with the fingerprint atomically.
 void WriteRunManifest(const std::filesystem::path& cache_dir,

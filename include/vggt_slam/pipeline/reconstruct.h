@@ -96,6 +96,12 @@ struct ReconstructOptions {
   SaladInput salad_input = SaladInput::kVggtCrop;
   // The simulator (kSim; it also supplies ground-truth descriptors).
   SimPredictorOptions sim;
+  // PE-Core checkpoint for keyframe embeddings (open-set queries, METHOD.md
+  // §7; OUT/semantic/); empty: no embeddings. Runs on vggt.device with
+  // vggt.num_threads.
+  std::filesystem::path semantic_model_path;
+  // PE-Core config JSON; empty: the built-in pe-core-l14-336.
+  std::filesystem::path semantic_model_config;
 
   bool Check(std::string* why) const;
 };
@@ -109,6 +115,7 @@ struct StageTimings {
   double retrieval_s = 0.0;           // descriptors and database search
   double verification_s = 0.0;        // match scores and loop-pair predictions
   double optimisation_s = 0.0;        // graph edges and Levenberg-Marquardt
+  double semantic_s = 0.0;            // keyframe embeddings (PE-Core)
   double cache_s = 0.0;               // writing and reading OUT/cache
   double export_s = 0.0;              // global reconstruction and exports
   double total_s = 0.0;
@@ -150,9 +157,18 @@ struct RecordedModels {
   std::vector<ModelFile> files;
 };
 
+// The keyframe embeddings of a run (--semantic_model_path).
+struct SemanticSummary {
+  std::string model;     // KeyframeEmbedder::Describe(); "" when off
+  std::string model_id;  // its ModelId()
+  int num_embeddings = 0;
+  std::filesystem::path path;  // the embeddings file
+};
+
 struct ReconstructResult {
   std::string predictor;  // Describe() of the predictor
   std::string retrieval;  // of the descriptor extractor, or why it is off
+  SemanticSummary semantic;
   RunProvenance provenance;
   int num_listed = 0;  // images found before stride and count limit
   int num_images = 0;  // images to read
