@@ -15,6 +15,7 @@
 #include "vggt_slam/util/logging.h"
 #include "vggt_slam/util/options.h"
 #include "vggt_slam/util/string.h"
+#include "weights.h"
 
 namespace vggt_slam {
 namespace {
@@ -158,15 +159,11 @@ PeCoreEncoder::PeCoreEncoder(const PeCoreOptions& options)
   Impl& impl = *impl_;
   impl.options = options;
   impl.config = LoadPeCoreConfigOrDefault(options.model_config);
-  if (options.model_path.empty()) {
-    VGGT_SLAM_THROW_INPUT("PE-Core needs a checkpoint: "
-                          << impl.config.weights.file_name << " from "
-                          << impl.config.weights.url);
-  }
-  if (!std::filesystem::is_regular_file(options.model_path)) {
-    VGGT_SLAM_THROW_INPUT("PE-Core checkpoint " << options.model_path.string()
-                                                << " is not an existing file");
-  }
+  nn::RequireCheckpointFile(options.model_path,
+                            "PE-Core",
+                            "--semantic_model_path",
+                            impl.config.weights.file_name,
+                            impl.config.weights.url);
   ClipTokenizerOptions tokenizer;
   tokenizer.vocab_path = options.vocab_path;
   tokenizer.context_length = impl.config.text.context_length;

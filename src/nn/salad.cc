@@ -12,6 +12,7 @@
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/logging.h"
 #include "vggt_slam/util/options.h"
+#include "weights.h"
 
 namespace vggt_slam {
 
@@ -36,16 +37,11 @@ SaladPredictor::SaladPredictor(const SaladOptions& options)
   Impl& impl = *impl_;
   impl.options = options;
   impl.config = LoadSaladConfigOrDefault(options.model_config);
-  if (options.model_path.empty()) {
-    VGGT_SLAM_THROW_INPUT("SALAD needs a checkpoint (--retrieval_model_path): "
-                          << impl.config.weights.file_name << " from "
-                          << impl.config.weights.url);
-  }
-  if (!std::filesystem::is_regular_file(options.model_path)) {
-    VGGT_SLAM_THROW_INPUT("--retrieval_model_path "
-                          << options.model_path.string()
-                          << " is not an existing file");
-  }
+  nn::RequireCheckpointFile(options.model_path,
+                            "SALAD",
+                            "--retrieval_model_path",
+                            impl.config.weights.file_name,
+                            impl.config.weights.url);
   impl.weights_path = options.model_path;
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
   impl.placement = nn::ResolvePlacement(options.device, options.precision);

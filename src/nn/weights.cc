@@ -170,4 +170,19 @@ void InitRandomWeights(const ParamList& params,
   }
 }
 
+void RequireCheckpointFile(const std::filesystem::path& path,
+                           const std::string& model,
+                           const std::string& flag,
+                           const std::string& file_name,
+                           const std::string& url) {
+  if (path.empty()) {
+    VGGT_SLAM_THROW_INPUT(model << " needs a checkpoint (" << flag
+                                << "): " << file_name << " from " << url);
+  }
+  if (!std::filesystem::is_regular_file(path)) {
+    VGGT_SLAM_THROW_INPUT(flag << " " << path.string()
+                               << " is not an existing file");
+  }
+}
+
 }  // namespace vggt_slam::nn

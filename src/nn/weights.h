@@ -3,6 +3,7 @@
 // benchmarks.
 #pragma once
 
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <string>
@@ -12,6 +13,15 @@
 #include "vggt_slam/io/tensor_source.h"
 
 namespace vggt_slam::nn {
+
+// Throws InputError unless `path` names an existing checkpoint file: when it
+// is empty, "<model> needs a checkpoint (<flag>): <file_name> from <url>";
+// otherwise "<flag> <path> is not an existing file".
+void RequireCheckpointFile(const std::filesystem::path& path,
+                           const std::string& model,
+                           const std::string& flag,
+                           const std::string& file_name,
+                           const std::string& url);
 
 // Checks that `file` holds exactly the parameters of `params`: every name
 // present with a floating-point dtype (F32, F16, BF16) and the expected
