@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
@@ -65,6 +66,24 @@ CommandResult RunCommand(const std::string& command) {
   result.err = Slurp(dir / "err");
   fs::remove_all(dir);
   return result;
+}
+
+pid_t Spawn(const std::vector<std::string>& arguments, const fs::path& output) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    if (std::freopen(output.c_str(), "w", stdout) == nullptr ||
+        dup2(fileno(stdout), STDERR_FILENO) < 0) {
+      _exit(126);
+    }
+    std::vector<char*> argv;
+    for (const std::string& argument : arguments) {
+      argv.push_back(const_cast<char*>(argument.c_str()));
+    }
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return pid;
 }
 
 }  // namespace vggt_slam::testing

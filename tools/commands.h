@@ -4,6 +4,7 @@
 
 namespace vggt_slam::cli {
 
+int RunBatch(int argc, char** argv);        // tools/batch_command.cc
 int RunEvaluate(int argc, char** argv);     // tools/evaluate_command.cc
 int RunInfer(int argc, char** argv);        // tools/infer_command.cc
 int RunMatchScore(int argc, char** argv);   // tools/match_score_command.cc

@@ -8,6 +8,7 @@ namespace vggt_slam::cli {
 
 RunCommandFunction FindLinkedCommand(const std::string& name) {
   static const std::map<std::string, RunCommandFunction> kLinked = {
+      {"batch", RunBatch},
       {"evaluate", RunEvaluate},
       {"infer", RunInfer},
       {"match_score", RunMatchScore},

@@ -27,6 +27,7 @@ int RunReconstruct(int argc, char** argv) {
   // --options_from, defined first, is applied first, so the flags given
   // beside it override what it loads.
   ReconstructOptions options;
+  StageOptions stage;
   std::optional<RecordedModels> recorded;
   bool quiet = false;
   bool verbose = false;
@@ -155,6 +156,31 @@ int RunReconstruct(int argc, char** argv) {
                   options.resume,
                   "Continue the run in --output_path from its last cached "
                   "submap (same result as an uninterrupted run): 0 or 1");
+  app->add_option("--prefetch_submaps",
+                  options.prefetch_submaps,
+                  "Submaps decoded and keyframe-selected ahead of the network "
+                  "on a thread of their own (0: one thread, sequential; the "
+                  "result is the same)")
+      ->check(CLI::Range(0, 64));
+  AddNamedOption(*app,
+                 "--stage",
+                 &stage.stage,
+                 ParseReconstructStage,
+                 ReconstructStageName,
+                 "all (one process), or one stage of a staged run through "
+                 "OUT/cache (docs/cluster.md): plan (keyframes, submap plan), "
+                 "predict (network + descriptors of --shard), verify (loop "
+                 "candidates of --shard; needs every prediction), finish "
+                 "(graph, exports, report; needs every verification)");
+  AddNamedOption(
+      *app,
+      "--shard",
+      &stage.shard,
+      ParseShard,
+      [](const Shard& shard) { return shard.Name(); },
+      "I/N: the submaps k with k % N == I, for --stage predict "
+      "and verify (a task of a shard another task runs exits "
+      "with nothing to do)");
   auto* quiet_flag =
       app->add_flag("--quiet", quiet, "Only warnings and errors");
   app->add_flag("--verbose", verbose, "Also log every keyframe and fallback")
@@ -196,9 +222,14 @@ int RunReconstruct(int argc, char** argv) {
       ->group(testing_group);
   app->add_option("--sim_seed", options.sim.seed, "Noise seed (testing)")
       ->group(testing_group);
+  app->add_option("--sim_network_s",
+                  options.sim.network_s,
+                  "Seconds each simulated submap takes, standing in for a "
+                  "GPU's network time (testing, benchmarks)")
+      ->group(testing_group);
   if (int rc = Parse(*app, argc, argv); rc >= 0) return rc;
   std::string why;
-  if (!options.Check(&why)) {
+  if (!options.Check(&why) || !stage.Check(&why)) {
     std::cerr << app->get_name() << ": " << why << " (see '" << app->get_name()
               << " -h')\n";
     return kExitUsage;
@@ -208,7 +239,25 @@ int RunReconstruct(int argc, char** argv) {
                         : LogLevel::kNormal);
   return RunGuarded("reconstruct", [&] {
     const ReconstructResult result =
-        Reconstruct(options, recorded ? &*recorded : nullptr);
+        Reconstruct(options, stage, recorded ? &*recorded : nullptr);
+    if (stage.stage != ReconstructStage::kAll &&
+        stage.stage != ReconstructStage::kFinish) {
+      std::cout << "reconstruct --stage " << ReconstructStageName(stage.stage);
+      if (stage.stage != ReconstructStage::kPlan) {
+        std::cout << " --shard " << stage.shard.Name();
+      }
+      if (!result.stage.duplicate_of.empty()) {
+        std::cout << ": another task runs this shard ("
+                  << result.stage.duplicate_of << "); nothing done\n";
+      } else {
+        std::cout << ": " << result.stage.num_computed << " submaps "
+                  << (stage.stage == ReconstructStage::kPlan ? "planned"
+                                                             : "computed")
+                  << ", " << result.stage.num_cached << " already in "
+                  << (options.output_path / "cache").string() << "\n";
+      }
+      return kExitOk;
+    }
     std::cout << "reconstructed " << result.num_keyframes << " keyframes of "
               << result.num_images << " images in " << result.num_submaps
               << " submaps, " << result.num_loops_accepted << " of "

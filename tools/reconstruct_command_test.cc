@@ -567,24 +567,6 @@ fs::path CachedSubmap(const fs::path& out, int submap) {
   return out / "cache" / name;
 }
 
-pid_t Spawn(const std::vector<std::string>& arguments) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    if (std::freopen("/dev/null", "w", stdout) == nullptr ||
-        std::freopen("/dev/null", "w", stderr) == nullptr) {
-      _exit(126);
-    }
-    std::vector<char*> argv;
-    for (const std::string& argument : arguments) {
-      argv.push_back(const_cast<char*>(argument.c_str()));
-    }
-    argv.push_back(nullptr);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  return pid;
-}
-
 // Acceptance 3: SIGKILL in the middle of a run, --resume 1, and the outputs
 // are byte for byte those of an uninterrupted run.
 TEST(ReconstructCommandTest, ResumeAfterSigkillGivesTheUninterruptedResult) {
@@ -629,9 +611,11 @@ TEST(ReconstructCommandTest, ResumeAfterSigkillGivesTheUninterruptedResult) {
     spawned.push_back(argument);
   }
   spawned.insert(spawned.end(), {"--output_path", out.string()});
-  const pid_t pid = Spawn(spawned);
+  const pid_t pid = testing::Spawn(spawned);
   ASSERT_GT(pid, 0);
-  const fs::path marker = CachedSubmap(out, 3);
+  // Submap 3 is complete once its loop file is written (cache.h).
+  fs::path marker = CachedSubmap(out, 3);
+  marker.replace_filename("loops_000003.safetensors");
   const auto deadline =
       std::chrono::steady_clock::now() + std::chrono::minutes(5);
   while (!fs::exists(marker) && std::chrono::steady_clock::now() < deadline) {
@@ -665,6 +649,124 @@ TEST(ReconstructCommandTest, ResumeAfterSigkillGivesTheUninterruptedResult) {
   EXPECT_EQ(changed.exit_code, 1);
   EXPECT_EQ(CountLines(changed.err), 1) << changed.err;
   EXPECT_NE(changed.err.find("submap_size"), std::string::npos) << changed.err;
+}
+
+// Issue 16 item 1: decoding and keyframe selection on their own thread,
+// ahead of the network (--prefetch_submaps, default 2), give byte for byte
+// the one-thread result, with a queue of one submap as with the default.
+TEST(ReconstructCommandTest, ReadAheadGivesTheSequentialResult) {
+  const fs::path images = ColourFolder("reconstruct_read_ahead_in", 0, 399, 1);
+  const std::string common =
+      "reconstruct --quiet --image_path " + Quoted(images) +
+      SimPredictor("vggt") +
+      " --submap_size 4 --max_loops 3 --match_threshold 0.3 --output_type BIN";
+  std::vector<fs::path> outs;
+  for (const char* prefetch : {"0", "1", "2"}) {
+    outs.push_back(testing::MakeTempDir(std::string("read_ahead_") + prefetch));
+    const testing::CommandResult run =
+        Cli(common + " --prefetch_submaps " + prefetch + " --output_path " +
+            Quoted(outs.back()));
+    ASSERT_EQ(run.exit_code, 0) << run.err;
+  }
+  const json sequential = ReadJson(outs[0] / "report.json");
+  EXPECT_EQ(sequential["timings"]["total_s"]["input_wait"], 0.0);
+  EXPECT_GE(sequential["counts"]["loops_accepted"].get<int>(), 1);
+  for (size_t i = 1; i < outs.size(); ++i) {
+    for (const char* file : {"trajectory_tum.txt",
+                             "sparse/0/images.bin",
+                             "sparse/0/points3D.bin",
+                             "dense/points.ply"}) {
+      EXPECT_TRUE(Slurp(outs[i] / file) == Slurp(outs[0] / file))
+          << outs[i] / file;
+    }
+    const json report = ReadJson(outs[i] / "report.json");
+    EXPECT_EQ(report["loops"], sequential["loops"]);
+    EXPECT_EQ(report["counts"], sequential["counts"]);
+  }
+}
+
+// Issue 17 item 1: plan, predict and verify in shards (in any order), then
+// finish, give byte for byte what one process gives; each stage refuses
+// what would break that, in one line.
+TEST(ReconstructCommandTest, StagedRunGivesTheSingleProcessResult) {
+  const fs::path images = ColourFolder("reconstruct_staged_in", 0, 399, 1);
+  const std::string common =
+      "reconstruct --quiet --image_path " + Quoted(images) +
+      SimPredictor("vggt") +
+      " --submap_size 3 --max_loops 3 --match_threshold 0.3 --output_type BIN";
+  const fs::path reference = testing::MakeTempDir("reconstruct_staged_ref");
+  const testing::CommandResult full =
+      Cli(common + " --output_path " + Quoted(reference));
+  ASSERT_EQ(full.exit_code, 0) << full.err;
+  const json reference_report = ReadJson(reference / "report.json");
+  ASSERT_GE(reference_report["counts"]["loops_accepted"].get<int>(), 1);
+  const int num_submaps = reference_report["counts"]["submaps"].get<int>();
+
+  const fs::path out = testing::MakeTempDir("reconstruct_staged_out");
+  const std::string staged = common + " --output_path " + Quoted(out);
+  const auto stage = [&](const std::string& arguments) {
+    return Cli(staged + " --stage " + arguments);
+  };
+  const auto expect_refusal = [](const testing::CommandResult& result,
+                                 const std::string& part) {
+    EXPECT_EQ(result.exit_code, 1) << result.err;
+    EXPECT_EQ(CountLines(result.err), 1) << result.err;
+    EXPECT_NE(result.err.find(part), std::string::npos) << result.err;
+  };
+  expect_refusal(stage("predict --shard 0/2"), "run --stage plan first");
+  const testing::CommandResult plan = stage("plan");
+  ASSERT_EQ(plan.exit_code, 0) << plan.err;
+  EXPECT_NE(plan.out.find(std::to_string(num_submaps) + " submaps planned"),
+            std::string::npos)
+      << plan.out;
+  ASSERT_EQ(stage("predict --shard 1/2").exit_code, 0);
+  // Verification needs every prediction; another shard count would write
+  // the other shards' submaps.
+  expect_refusal(stage("verify --shard 0/2"), "needs every submap");
+  expect_refusal(stage("predict --shard 0/3"), "has 2 shards");
+  // A duplicate of a running shard exits with nothing done.
+  const fs::path lock = out / "cache/locks/predict_0_of_2.lock";
+  std::ofstream(lock).close();
+  const testing::CommandResult duplicate = testing::RunCommand(
+      "flock " + Quoted(lock) + " " + Quoted(testing::CliPath()) + " " +
+      staged + " --stage predict --shard 0/2");
+  EXPECT_EQ(duplicate.exit_code, 0) << duplicate.err;
+  EXPECT_NE(duplicate.out.find("another task runs this shard"),
+            std::string::npos)
+      << duplicate.out;
+  EXPECT_FALSE(fs::exists(CachedSubmap(out, 0)));
+  ASSERT_EQ(stage("predict --shard 0/2").exit_code, 0);
+  // A resubmitted shard with --resume finds its work done.
+  const testing::CommandResult again = stage("predict --shard 0/2 --resume 1");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_NE(again.out.find(": 0 submaps computed"), std::string::npos)
+      << again.out;
+  expect_refusal(stage("finish"), "needs every submap through --stage verify");
+  ASSERT_EQ(stage("verify --shard 1/2").exit_code, 0);
+  ASSERT_EQ(stage("verify --shard 0/2").exit_code, 0);
+  // Other options than the plan's are refused.
+  expect_refusal(Cli(staged + " --conf_threshold 30 --stage finish"),
+                 "conf_threshold_percent");
+  const testing::CommandResult usage = stage("finish --shard 0/2");
+  EXPECT_EQ(usage.exit_code, 2) << usage.err;
+  const testing::CommandResult finish = stage("finish");
+  ASSERT_EQ(finish.exit_code, 0) << finish.err;
+
+  for (const char* file : {"trajectory_tum.txt",
+                           "sparse/0/cameras.bin",
+                           "sparse/0/images.bin",
+                           "sparse/0/points3D.bin",
+                           "dense/points.ply"}) {
+    EXPECT_FALSE(Slurp(reference / file).empty()) << file;
+    EXPECT_EQ(Slurp(out / file), Slurp(reference / file)) << file;
+  }
+  json report = ReadJson(out / "report.json");
+  EXPECT_EQ(report["loops"], reference_report["loops"]);
+  EXPECT_EQ(report["counts"]["submaps"], num_submaps);
+  report["options"].erase("output_path");
+  json reference_options = reference_report["options"];
+  reference_options.erase("output_path");
+  EXPECT_EQ(report["options"], reference_options);
 }
 
 // Issue 13 item 4: --semantic_model_path embeds every keyframe once, in

@@ -33,6 +33,7 @@ struct Command {
 // commands.h and list it in full_commands.cc (vggt_slam_test checks that
 // every row runs).
 const std::vector<Command> kCommands = {
+    {"batch", "many image folders as staged runs, on Slurm or local workers"},
     {"evaluate",
      "ATE/RPE of a trajectory against ground truth (evo's numbers)"},
     {"infer", "run VGGT on images as one submap, write its predictions"},

@@ -12,6 +12,9 @@ vggt_slam_add_library(pipeline
     sim_predictor.cc
     keyframe_store.cc
     loop_closer.cc
+    run_plan.cc
+    stages.cc
+    batch.cc
     reconstruct.cc
     report.cc
     options_json.cc
@@ -73,3 +76,11 @@ vggt_slam_add_test(pipeline_keyframe_embeddings_test
   DEPS vggt_slam::pipeline vggt_slam::io LABELS unit)
 vggt_slam_add_test(pipeline_query_test SOURCES query_test.cc
   DEPS vggt_slam::pipeline vggt_slam::io nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_stages_test SOURCES stages_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_run_plan_test SOURCES run_plan_test.cc
+  DEPS vggt_slam::pipeline nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_batch_test SOURCES batch_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_bounded_queue_test SOURCES bounded_queue_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)

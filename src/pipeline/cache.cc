@@ -19,7 +19,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 namespace {
 
-constexpr const char* kFormat = "vggt-slam-submap/1";
+constexpr const char* kFormat = "vggt-slam-submap/2";
+constexpr const char* kLoopFormat = "vggt-slam-loops/1";
 
 float RoundToHalf(float value) {
   const float clamped = std::clamp(value, -kMaxHalfFloat, kMaxHalfFloat);
@@ -79,8 +80,8 @@ std::string FramePrefix(int frame) {
   return "frames." + std::to_string(frame) + ".";
 }
 
-std::string LoopPrefix(int loop) {
-  return "loops." + std::to_string(loop) + ".";
+std::string PairPrefix(int pair) {
+  return "pairs." + std::to_string(pair) + ".";
 }
 
 [[noreturn]] void ThrowCorrupt(const fs::path& path, const std::string& what) {
@@ -148,12 +149,12 @@ FramePrediction ReadFrame(const SafetensorsFile& file,
   return frame;
 }
 
-json ReadRecordJson(const SafetensorsFile& file) {
+json ReadRecordJson(const SafetensorsFile& file, const char* format = kFormat) {
   const auto found = file.metadata().find("record");
   if (found == file.metadata().end()) ThrowCorrupt(file.path(), "no record");
   json record = json::parse(found->second, nullptr, false);
   if (record.is_discarded() || !record.is_object() ||
-      record.value("format", "") != kFormat) {
+      record.value("format", "") != format) {
     ThrowCorrupt(file.path(), "unreadable record");
   }
   return record;
@@ -203,33 +204,15 @@ void WriteSubmapRecord(const fs::path& path, const SubmapRecord& record) {
     tensors.push_back(
         FloatMatrixTensor("semantic_embeddings", record.semantic_embeddings));
   }
-  const json loops = record.loops;
-  json loop_submaps = json::array();
-  for (size_t j = 0; j < record.loop_submaps.size(); ++j) {
-    const SubmapPrediction& loop = record.loop_submaps[j];
-    json loop_frames = json::array();
-    for (size_t f = 0; f < loop.frames.size(); ++f) {
-      AppendFrame(
-          LoopPrefix(static_cast<int>(j)) + FramePrefix(static_cast<int>(f)),
-          loop.frames[f],
-          &tensors);
-      loop_frames.push_back(FrameJson(loop.frames[f]));
-    }
-    loop_submaps.push_back(
-        {{"submap_index", loop.submap_index}, {"frames", loop_frames}});
-  }
   const json meta = {{"format", kFormat},
                      {"submap_index", prediction.submap_index},
                      {"frames", frames},
                      {"descriptor_dim", record.descriptors.cols()},
-                     {"loops", loops},
-                     {"loop_submaps", loop_submaps},
                      {"fallbacks", record.fallbacks},
                      {"timings",
                       {{"preprocess_s", record.preprocess_s},
                        {"network_s", record.network_s},
                        {"retrieval_s", record.retrieval_s},
-                       {"verification_s", record.verification_s},
                        {"semantic_s", record.semantic_s}}}};
   WriteSafetensors(path, tensors, {{"record", meta.dump()}});
 }
@@ -263,27 +246,11 @@ SubmapRecord ReadSubmapRecord(const fs::path& path) {
       record.semantic_embeddings = FloatMatrixFromView(
           Expect(*file, "semantic_embeddings", DType::kF32, {-1, -1}));
     }
-    record.loops = meta.at("loops").get<std::vector<LoopAttempt>>();
-    const json& loop_submaps = meta.at("loop_submaps");
-    for (size_t j = 0; j < loop_submaps.size(); ++j) {
-      SubmapPrediction loop;
-      loop.submap_index = loop_submaps[j].at("submap_index").get<int>();
-      loop.is_loop_closure = true;
-      const json& loop_frames = loop_submaps[j].at("frames");
-      for (size_t f = 0; f < loop_frames.size(); ++f) {
-        loop.frames.push_back(ReadFrame(
-            *file,
-            LoopPrefix(static_cast<int>(j)) + FramePrefix(static_cast<int>(f)),
-            loop_frames[f]));
-      }
-      record.loop_submaps.push_back(std::move(loop));
-    }
     record.fallbacks = meta.at("fallbacks").get<std::vector<std::string>>();
     const json& timings = meta.at("timings");
     record.preprocess_s = timings.at("preprocess_s").get<double>();
     record.network_s = timings.at("network_s").get<double>();
     record.retrieval_s = timings.at("retrieval_s").get<double>();
-    record.verification_s = timings.at("verification_s").get<double>();
     record.semantic_s = timings.at("semantic_s").get<double>();
   } catch (const json::exception& error) {
     ThrowCorrupt(path, error.what());
@@ -306,10 +273,86 @@ FramePrediction ReadCachedFrame(const fs::path& path, int frame) {
   }
 }
 
+DescriptorMatrix ReadCachedDescriptors(const fs::path& path) {
+  const std::shared_ptr<const SafetensorsFile> file =
+      SafetensorsFile::Open(path);
+  ReadRecordJson(*file);
+  if (!file->Contains("descriptors")) return DescriptorMatrix(0, 0);
+  return FloatMatrixFromView(
+      Expect(*file, "descriptors", DType::kF32, {-1, -1}));
+}
+
+fs::path LoopCachePath(const fs::path& cache_dir, int submap_index) {
+  char name[64];
+  std::snprintf(name, sizeof(name), "loops_%06d.safetensors", submap_index);
+  return cache_dir / name;
+}
+
+void WriteLoopRecord(const fs::path& path, const LoopRecord& record) {
+  std::vector<NamedTensor> tensors;
+  json pairs = json::array();
+  for (size_t j = 0; j < record.pairs.size(); ++j) {
+    const SubmapPrediction& pair = record.pairs[j];
+    json frames = json::array();
+    for (size_t f = 0; f < pair.frames.size(); ++f) {
+      AppendFrame(
+          PairPrefix(static_cast<int>(j)) + FramePrefix(static_cast<int>(f)),
+          pair.frames[f],
+          &tensors);
+      frames.push_back(FrameJson(pair.frames[f]));
+    }
+    pairs.push_back({{"submap_index", pair.submap_index}, {"frames", frames}});
+  }
+  const json meta = {{"format", kLoopFormat},
+                     {"submap_index", record.submap_index},
+                     {"attempts", record.attempts},
+                     {"pairs", pairs},
+                     {"fallbacks", record.fallbacks},
+                     {"verification_s", record.verification_s}};
+  WriteSafetensors(path, tensors, {{"record", meta.dump()}});
+}
+
+LoopRecord ReadLoopRecord(const fs::path& path) {
+  const std::shared_ptr<const SafetensorsFile> file =
+      SafetensorsFile::Open(path);
+  const json meta = ReadRecordJson(*file, kLoopFormat);
+  LoopRecord record;
+  try {
+    record.submap_index = meta.at("submap_index").get<int>();
+    record.attempts = meta.at("attempts").get<std::vector<LoopAttempt>>();
+    const json& pairs = meta.at("pairs");
+    for (size_t j = 0; j < pairs.size(); ++j) {
+      SubmapPrediction pair;
+      pair.submap_index = pairs[j].at("submap_index").get<int>();
+      pair.is_loop_closure = true;
+      const json& frames = pairs[j].at("frames");
+      for (size_t f = 0; f < frames.size(); ++f) {
+        pair.frames.push_back(ReadFrame(
+            *file,
+            PairPrefix(static_cast<int>(j)) + FramePrefix(static_cast<int>(f)),
+            frames[f]));
+      }
+      record.pairs.push_back(std::move(pair));
+    }
+    record.fallbacks = meta.at("fallbacks").get<std::vector<std::string>>();
+    record.verification_s = meta.at("verification_s").get<double>();
+  } catch (const json::exception& error) {
+    ThrowCorrupt(path, error.what());
+  }
+  const auto passed = std::count_if(
+      record.attempts.begin(),
+      record.attempts.end(),
+      [](const LoopAttempt& attempt) { return attempt.outcome.empty(); });
+  if (static_cast<size_t>(passed) != record.pairs.size()) {
+    ThrowCorrupt(path, "loop pairs do not match the attempts");
+  }
+  return record;
+}
+
 namespace {
 
 constexpr const char* kRunManifest = "run.json";
-constexpr const char* kRunFormat = "vggt-slam-run/2";
+constexpr const char* kRunFormat = "vggt-slam-run/3";
 
 // Order-sensitive 64-bit FNV-1a: enough to notice another image list.
 uint64_t Fnv1a(const std::string& text, uint64_t hash) {
@@ -353,16 +396,19 @@ json RunFingerprint(const ReconstructOptions& options,
                     const std::string& retrieval,
                     const std::string& semantic) {
   json settings = ToJson(options);
-  // Where the run reads and writes, what only the exports use, and the
-  // thread count may change between a run and its resumption.
+  // Where the run reads and writes, what only the exports use, the thread
+  // counts, the read-ahead and the simulator's stand-in network time may
+  // change between a run and its resumption.
   for (const char* key : {"image_path",
                           "output_path",
                           "resume",
+                          "prefetch_submaps",
                           "exports",
                           "export_loop_plots"}) {
     settings.erase(key);
   }
   settings["vggt"].erase("num_threads");
+  settings["sim"].erase("network_s");
   uint64_t hash = 1469598103934665603ull;
   for (const std::string& name : image_names) hash = Fnv1a(name + "\n", hash);
   json models = json::object();
@@ -415,7 +461,10 @@ void CheckRunManifest(const fs::path& cache_dir,
 
 int CountCachedSubmaps(const fs::path& cache_dir) {
   int count = 0;
-  while (fs::exists(SubmapCachePath(cache_dir, count))) ++count;
+  while (fs::exists(SubmapCachePath(cache_dir, count)) &&
+         fs::exists(LoopCachePath(cache_dir, count))) {
+    ++count;
+  }
   return count;
 }
 

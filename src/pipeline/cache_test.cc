@@ -103,22 +103,26 @@ TEST(Cache, RecordRoundTripsExactly) {
   rejected.distance = 0.3141592653589793;
   rejected.alpha = 0.5;
   rejected.outcome = "rejected: alpha below --match_threshold 0.850";
-  LoopAttempt accepted = rejected;
+  LoopAttempt accepted = rejected;  // passed to the graph
   accepted.query_frame = 2;
   accepted.alpha = 0.9123456789012345;
-  accepted.accepted = true;
-  accepted.outcome = "accepted";
+  // A pair passed to the graph has no verdict yet.
+  accepted.accepted = false;
+  accepted.outcome = "";
   accepted.loop_submap_index = (1 << 24) + 3;
-  record.loops = {rejected, accepted};
+  LoopRecord loops;
+  loops.submap_index = 4;
+  loops.attempts = {rejected, accepted};
   SubmapPrediction loop;
   loop.submap_index = accepted.loop_submap_index;
   loop.is_loop_closure = true;
   loop.frames = {RandomFrame(rng, 12, 24, 14), RandomFrame(rng, 5, 24, 14)};
   ReduceForCache(&loop);
-  record.loop_submaps = {loop};
+  loops.pairs = {loop};
+  loops.fallbacks = {"loop pair: 3 pixels with non-finite depth set to 0"};
+  loops.verification_s = 0.5;
   record.fallbacks = {"12 pixels with non-finite depth or confidence set to 0"};
   record.network_s = 1.25;
-  record.verification_s = 0.5;
   record.semantic_s = 0.125;
 
   const fs::path dir = testing::MakeTempDir("cache_round_trip");
@@ -126,7 +130,7 @@ TEST(Cache, RecordRoundTripsExactly) {
   EXPECT_EQ(path.filename(), "submap_000004.safetensors");
   WriteSubmapRecord(path, record);
   // Two half-float maps per frame dominate the file.
-  const size_t pixels = 5 * 24 * 14;
+  const size_t pixels = 3 * 24 * 14;
   EXPECT_GT(fs::file_size(path), pixels * 4);
   EXPECT_LT(fs::file_size(path), pixels * 4 + 8192);
 
@@ -141,22 +145,50 @@ TEST(Cache, RecordRoundTripsExactly) {
   EXPECT_TRUE(read.descriptors == record.descriptors);
   EXPECT_TRUE(read.semantic_embeddings == record.semantic_embeddings);
   EXPECT_EQ(read.semantic_s, 0.125);
-  ASSERT_EQ(read.loops.size(), 2u);
-  EXPECT_EQ(read.loops[1].alpha, accepted.alpha);
-  EXPECT_EQ(read.loops[0].distance, rejected.distance);
-  EXPECT_TRUE(read.loops[1].accepted);
-  EXPECT_EQ(read.loops[0].outcome, rejected.outcome);
-  EXPECT_EQ(read.loops[1].loop_submap_index, accepted.loop_submap_index);
-  EXPECT_EQ(read.loops[0].retrieved_image, "frame-5.color.jpg");
-  ASSERT_EQ(read.loop_submaps.size(), 1u);
-  EXPECT_TRUE(read.loop_submaps[0].is_loop_closure);
-  EXPECT_EQ(read.loop_submaps[0].submap_index, loop.submap_index);
-  ExpectSameFrame(read.loop_submaps[0].frames[1], loop.frames[1]);
   EXPECT_EQ(read.fallbacks, record.fallbacks);
   EXPECT_EQ(read.network_s, 1.25);
+  EXPECT_TRUE(ReadCachedDescriptors(path) == record.descriptors);
 
   ExpectSameFrame(ReadCachedFrame(path, 2), record.prediction.frames[2]);
   EXPECT_THROW(ReadCachedFrame(path, 3), InputError);
+
+  const fs::path loops_path = LoopCachePath(dir, 4);
+  EXPECT_EQ(loops_path.filename(), "loops_000004.safetensors");
+  WriteLoopRecord(loops_path, loops);
+  const LoopRecord read_loops = ReadLoopRecord(loops_path);
+  EXPECT_EQ(read_loops.submap_index, 4);
+  ASSERT_EQ(read_loops.attempts.size(), 2u);
+  EXPECT_EQ(read_loops.attempts[1].alpha, accepted.alpha);
+  EXPECT_EQ(read_loops.attempts[0].distance, rejected.distance);
+  EXPECT_FALSE(read_loops.attempts[1].accepted);
+  EXPECT_EQ(read_loops.attempts[0].outcome, rejected.outcome);
+  EXPECT_EQ(read_loops.attempts[1].outcome, "");
+  EXPECT_EQ(read_loops.attempts[1].loop_submap_index,
+            accepted.loop_submap_index);
+  EXPECT_EQ(read_loops.attempts[0].retrieved_image, "frame-5.color.jpg");
+  ASSERT_EQ(read_loops.pairs.size(), 1u);
+  EXPECT_TRUE(read_loops.pairs[0].is_loop_closure);
+  EXPECT_EQ(read_loops.pairs[0].submap_index, loop.submap_index);
+  ExpectSameFrame(read_loops.pairs[0].frames[1], loop.frames[1]);
+  EXPECT_EQ(read_loops.fallbacks, loops.fallbacks);
+  EXPECT_EQ(read_loops.verification_s, 0.5);
+  // The submap file is not a loop file, nor the other way round.
+  EXPECT_THROW(ReadLoopRecord(path), InputError);
+  EXPECT_THROW(ReadSubmapRecord(loops_path), InputError);
+}
+
+TEST(Cache, LoopRecordWithoutItsPairsIsCorrupt) {
+  LoopRecord loops;
+  loops.submap_index = 2;
+  LoopAttempt passed;
+  passed.query_submap = 2;
+  loops.attempts = {passed};  // passed to the graph, but no pair stored
+  const fs::path path =
+      LoopCachePath(testing::MakeTempDir("cache_loops_corrupt"), 2);
+  WriteLoopRecord(path, loops);
+  EXPECT_TRUE(
+      testing::Contains(testing::InputErrorOf([&] { ReadLoopRecord(path); }),
+                        "loop pairs do not match the attempts"));
 }
 
 TEST(Cache, CorruptFilesAreErrorsNamingTheFile) {
@@ -274,13 +306,15 @@ TEST(RunManifest, UnreadableOrOlderManifestsAreRefused) {
             std::string::npos);
 }
 
-TEST(RunManifest, CountsConsecutiveSubmapFiles) {
+TEST(RunManifest, CountsConsecutiveSubmapsWithBothFiles) {
   const fs::path cache = testing::MakeTempDir("count_submaps");
   EXPECT_EQ(CountCachedSubmaps(cache), 0);
-  for (int k : {0, 1, 3}) {
-    WriteFileAtomically(SubmapCachePath(cache, k),
-                        [](std::ostream& out) { out << "x"; });
-  }
+  const auto touch = [](const fs::path& path) {
+    WriteFileAtomically(path, [](std::ostream& out) { out << "x"; });
+  };
+  for (int k : {0, 1, 2, 4}) touch(SubmapCachePath(cache, k));
+  for (int k : {0, 1, 3, 4}) touch(LoopCachePath(cache, k));
+  // Submap 2 has no loop file (its verification did not finish).
   EXPECT_EQ(CountCachedSubmaps(cache), 2);
 }
 

@@ -8,7 +8,10 @@
 namespace vggt_slam {
 
 KeyframeImage KeyframeStore::Load(int index) const {
-  const KeyframeInfo& info = at(index);
+  return LoadKeyframe(at(index), index);
+}
+
+KeyframeImage LoadKeyframe(const KeyframeInfo& info, int index) {
   KeyframeImage keyframe;
   keyframe.keyframe_index = index;
   keyframe.input_index = info.input_index;

@@ -43,6 +43,10 @@ class KeyframeStore {
   std::vector<std::vector<int>> submap_keyframes_;
 };
 
+// Keyframe `index` decoded from its file. Throws InputError when the file
+// cannot be read.
+KeyframeImage LoadKeyframe(const KeyframeInfo& info, int index);
+
 // The decoded pixels of a keyframe handed to a network adapter. Throws
 // InputError naming the keyframe when it has none.
 const ImageU8& DecodedPixels(const KeyframeImage* frame);

@@ -24,27 +24,25 @@ LoopCloser::LoopCloser(const ReconstructOptions& options,
       cache_dir_(std::move(cache_dir)),
       timings_(timings) {}
 
-void LoopCloser::Verify(const std::vector<LoopCandidate>& candidates,
-                        const std::vector<KeyframeImage>& live,
-                        SubmapRecord* record,
-                        SubmapSummary* summary) {
+LoopRecord LoopCloser::Verify(int submap_index,
+                              const std::vector<LoopCandidate>& candidates,
+                              const std::vector<KeyframeImage>& frames) {
+  LoopRecord record;
+  record.submap_index = submap_index;
+  std::vector<ScoredCandidate> scored;
+  for (size_t j = 0; j < candidates.size(); ++j) {
+    scored.push_back(Score(
+        submap_index, static_cast<int>(j), candidates[j], frames, &record));
+  }
+  std::vector<bool> chosen(scored.size(), false);
   if (options_.lc_rerank_topk == 1) {
     // Each candidate on its own, in retrieval order.
-    for (const LoopCandidate& candidate : candidates) {
-      ScoredCandidate scored = Score(candidate, live, record);
-      if (scored.attempt.outcome.empty()) {
-        Accept(&scored, live, record, summary);
-      }
-      record->loops.push_back(std::move(scored.attempt));
+    for (size_t i = 0; i < scored.size(); ++i) {
+      chosen[i] = scored[i].attempt.outcome.empty();
     }
   } else {
-    // Re-ranking (paper §IV-C): all candidates scored, the best max_loops by
-    // alpha among those passing the threshold kept (ties: retrieval order),
-    // added in retrieval order.
-    std::vector<ScoredCandidate> scored;
-    for (const LoopCandidate& candidate : candidates) {
-      scored.push_back(Score(candidate, live, record));
-    }
+    // Re-ranking (paper §IV-C): the best max_loops by alpha among those
+    // passing the threshold (ties: retrieval order), in retrieval order.
     std::vector<size_t> passing;
     for (size_t i = 0; i < scored.size(); ++i) {
       if (scored[i].attempt.outcome.empty()) passing.push_back(i);
@@ -54,34 +52,34 @@ void LoopCloser::Verify(const std::vector<LoopCandidate>& candidates,
     });
     const size_t keep = std::min(
         passing.size(), static_cast<size_t>(options_.retrieval.max_loops));
-    std::vector<bool> chosen(scored.size(), false);
     for (size_t r = 0; r < keep; ++r) chosen[passing[r]] = true;
-    for (size_t i = 0; i < scored.size(); ++i) {
-      if (chosen[i]) {
-        Accept(&scored[i], live, record, summary);
-      } else if (scored[i].attempt.outcome.empty()) {
-        scored[i].attempt.outcome =
-            "rejected: re-ranked below the best " +
-            std::to_string(options_.retrieval.max_loops) + " of " +
-            std::to_string(scored.size()) + " candidates by alpha";
-      }
-      record->loops.push_back(std::move(scored[i].attempt));
-    }
   }
-  CountAccepted(*record);
+  for (size_t i = 0; i < scored.size(); ++i) {
+    if (chosen[i]) {
+      Pass(&scored[i], frames, &record);
+    } else if (scored[i].attempt.outcome.empty()) {
+      scored[i].attempt.outcome = "rejected: re-ranked below the best " +
+                                  std::to_string(options_.retrieval.max_loops) +
+                                  " of " + std::to_string(scored.size()) +
+                                  " candidates by alpha";
+    }
+    record.attempts.push_back(std::move(scored[i].attempt));
+  }
+  return record;
 }
 
 LoopCloser::ScoredCandidate LoopCloser::Score(
+    int submap_index,
+    int candidate_index,
     const LoopCandidate& candidate,
-    const std::vector<KeyframeImage>& live,
-    SubmapRecord* record) {
-  const int k = record->prediction.submap_index;
-  const KeyframeImage& query = live.at(candidate.query_frame);
+    const std::vector<KeyframeImage>& frames,
+    LoopRecord* record) {
+  const KeyframeImage& query = frames.at(candidate.query_frame);
   const int retrieved_keyframe =
       keyframes_.KeyframeOf(candidate.submap_index, candidate.frame_index);
   ScoredCandidate scored;
   LoopAttempt& attempt = scored.attempt;
-  attempt.query_submap = k;
+  attempt.query_submap = submap_index;
   attempt.query_frame = candidate.query_frame;
   attempt.query_keyframe = query.keyframe_index;
   attempt.query_image = query.image_name;
@@ -94,11 +92,16 @@ LoopCloser::ScoredCandidate LoopCloser::Score(
   scored.retrieved = keyframes_.Load(retrieved_keyframe);
   timings_->image_reading_s += timer.ElapsedSeconds();
   timer.Restart();
-  // One network pass gives the pair's prediction and its score; the index is
-  // the one the loop gets when it is the next accepted.
+  // One network pass gives the pair's prediction and its score.
+  const int candidates_per_submap =
+      options_.retrieval.max_loops * options_.lc_rerank_topk;
+  const int loop_index =
+      kLoopSubmapBase + submap_index * candidates_per_submap + candidate_index;
   PredictorTiming timing;
-  scored.pair = predictor_.PredictLoopPair(
-      query, scored.retrieved, NextLoopIndex(*record), &timing);
+  scored.pair =
+      predictor_.PredictLoopPair(query, scored.retrieved, loop_index, &timing);
+  scored.pair.submap.submap_index = loop_index;
+  scored.pair.submap.is_loop_closure = true;
   attempt.alpha = scored.pair.alpha;
   if (!std::isfinite(attempt.alpha)) attempt.alpha = 0.0;
   if (attempt.alpha < options_.match_threshold) {
@@ -111,18 +114,13 @@ LoopCloser::ScoredCandidate LoopCloser::Score(
   return scored;
 }
 
-void LoopCloser::Accept(ScoredCandidate* scored,
-                        const std::vector<KeyframeImage>& live,
-                        SubmapRecord* record,
-                        SubmapSummary* summary) {
+void LoopCloser::Pass(ScoredCandidate* scored,
+                      const std::vector<KeyframeImage>& frames,
+                      LoopRecord* record) {
   const Timer timer;
-  const int k = record->prediction.submap_index;
   LoopAttempt& attempt = scored->attempt;
-  const KeyframeImage& query = live.at(attempt.query_frame);
+  const KeyframeImage& query = frames.at(attempt.query_frame);
   SubmapPrediction& loop_submap = scored->pair.submap;
-  const int loop_index = NextLoopIndex(*record);
-  loop_submap.submap_index = loop_index;
-  loop_submap.is_loop_closure = true;
   std::vector<std::string> fallbacks;
   FinalizePrediction(options_,
                      keyframes_,
@@ -131,23 +129,37 @@ void LoopCloser::Accept(ScoredCandidate* scored,
                      &fallbacks);
   for (const std::string& fallback : fallbacks) {
     record->fallbacks.push_back("loop pair: " + fallback);
-    LogWarning("submap " + std::to_string(k) + ", loop pair: " + fallback);
+    LogWarning("submap " + std::to_string(record->submap_index) +
+               ", loop pair: " + fallback);
   }
-  attempt.loop_submap_index = loop_index;
-  try {
-    AddToGraph(loop_submap, attempt, record->prediction, summary);
-    attempt.accepted = true;
-    attempt.outcome = "accepted";
-    record->loop_submaps.push_back(std::move(loop_submap));
-  } catch (const InputError& error) {
-    // The graph validates before it changes anything, so a refused loop
-    // leaves no trace.
-    attempt.loop_submap_index = -1;
-    attempt.outcome = std::string("rejected by the back end: ") + error.what();
-  }
+  attempt.loop_submap_index = loop_submap.submap_index;
+  record->pairs.push_back(std::move(loop_submap));
   const double seconds = timer.ElapsedSeconds();
   record->verification_s += seconds;
   timings_->verification_s += seconds;
+}
+
+std::vector<LoopAttempt> LoopCloser::Apply(const SubmapPrediction& query_submap,
+                                           const LoopRecord& loops,
+                                           SubmapSummary* summary) {
+  std::vector<LoopAttempt> attempts = loops.attempts;
+  size_t next_pair = 0;
+  for (LoopAttempt& attempt : attempts) {
+    if (!attempt.outcome.empty()) continue;
+    const SubmapPrediction& pair = loops.pairs.at(next_pair++);
+    try {
+      AddToGraph(pair, attempt, query_submap, summary);
+      attempt.accepted = true;
+      attempt.outcome = "accepted";
+    } catch (const InputError& error) {
+      // The graph validates before it changes anything, so a refused loop
+      // leaves no trace.
+      attempt.loop_submap_index = -1;
+      attempt.outcome =
+          std::string("rejected by the back end: ") + error.what();
+    }
+  }
+  return attempts;
 }
 
 void LoopCloser::AddToGraph(const SubmapPrediction& loop_submap,
@@ -170,30 +182,6 @@ void LoopCloser::AddToGraph(const SubmapPrediction& loop_submap,
       graph_.AddLoopClosureSubmap(loop_submap, query_link, retrieved_link);
   timings_->optimisation_s += timer.ElapsedSeconds();
   summary->loop_solves.push_back(update.solve);
-}
-
-void LoopCloser::Replay(const SubmapRecord& record, SubmapSummary* summary) {
-  size_t next_loop = 0;
-  for (const LoopAttempt& attempt : record.loops) {
-    if (attempt.accepted) {
-      AddToGraph(record.loop_submaps.at(next_loop++),
-                 attempt,
-                 record.prediction,
-                 summary);
-    }
-  }
-  CountAccepted(record);
-}
-
-int LoopCloser::NextLoopIndex(const SubmapRecord& record) const {
-  return kLoopSubmapBase + num_accepted_ +
-         static_cast<int>(record.loop_submaps.size());
-}
-
-void LoopCloser::CountAccepted(const SubmapRecord& record) {
-  for (const LoopAttempt& attempt : record.loops) {
-    if (attempt.accepted) ++num_accepted_;
-  }
 }
 
 }  // namespace vggt_slam

@@ -15,7 +15,11 @@
 
 namespace vggt_slam {
 
-// Loop-closure submaps are numbered from here, apart from regular submaps.
+// Loop-closure submaps are numbered from here, apart from regular submaps:
+// candidate j of regular submap k is kLoopSubmapBase + k * C + j, C the
+// candidates per submap, so that a pair's number (which seeds the
+// simulator) never depends on the graph's verdicts on earlier loops, and a
+// staged run can verify submaps in any order.
 constexpr int kLoopSubmapBase = 1 << 24;
 
 class LoopCloser {
@@ -29,19 +33,23 @@ class LoopCloser {
              std::filesystem::path cache_dir,
              StageTimings* timings);
 
-  // Verifies the candidates of the computed submap `record` (already in the
-  // graph), whose frames are `live`. With lc_rerank_topk 1 every candidate
-  // passing match_threshold is added, in retrieval order; otherwise the best
-  // max_loops of them by alpha (ties: retrieval order). Appends every attempt
-  // to record->loops and the accepted pairs to record->loop_submaps, and each
-  // loop solve to summary->loop_solves.
-  void Verify(const std::vector<LoopCandidate>& candidates,
-              const std::vector<KeyframeImage>& live,
-              SubmapRecord* record,
-              SubmapSummary* summary);
+  // Verifies the candidates of regular submap `submap_index`, whose frames
+  // (with pixels) are `frames`, without the graph: each candidate is scored
+  // in the one predictor pass that also gives its 2-frame loop submap. With
+  // lc_rerank_topk 1 every candidate passing match_threshold goes on;
+  // otherwise the best max_loops of them by alpha (ties: retrieval order).
+  // The pairs that go on have an empty outcome, in retrieval order.
+  LoopRecord Verify(int submap_index,
+                    const std::vector<LoopCandidate>& candidates,
+                    const std::vector<KeyframeImage>& frames);
 
-  // Adds the accepted loops of a cached submap again, as they were.
-  void Replay(const SubmapRecord& record, SubmapSummary* summary);
+  // Adds the pairs that verification passed to the graph, after their
+  // regular submap `query_submap` (already in it), in order; returns every
+  // attempt with its outcome ("accepted" or the back end's refusal) and
+  // appends each loop solve to summary->loop_solves.
+  std::vector<LoopAttempt> Apply(const SubmapPrediction& query_submap,
+                                 const LoopRecord& loops,
+                                 SubmapSummary* summary);
 
  private:
   struct ScoredCandidate {
@@ -49,20 +57,19 @@ class LoopCloser {
     LoopPairPrediction pair;
     KeyframeImage retrieved;
   };
-  ScoredCandidate Score(const LoopCandidate& candidate,
-                        const std::vector<KeyframeImage>& live,
-                        SubmapRecord* record);
-  void Accept(ScoredCandidate* scored,
-              const std::vector<KeyframeImage>& live,
-              SubmapRecord* record,
-              SubmapSummary* summary);
+  ScoredCandidate Score(int submap_index,
+                        int candidate_index,
+                        const LoopCandidate& candidate,
+                        const std::vector<KeyframeImage>& frames,
+                        LoopRecord* record);
+  // Finalises the pair's prediction and moves it into `record`.
+  void Pass(ScoredCandidate* scored,
+            const std::vector<KeyframeImage>& frames,
+            LoopRecord* record);
   void AddToGraph(const SubmapPrediction& loop_submap,
                   const LoopAttempt& attempt,
                   const SubmapPrediction& query_submap,
                   SubmapSummary* summary);
-  // The index the next accepted loop of `record` gets.
-  int NextLoopIndex(const SubmapRecord& record) const;
-  void CountAccepted(const SubmapRecord& record);
 
   const ReconstructOptions& options_;
   SubmapPredictor& predictor_;
@@ -70,7 +77,6 @@ class LoopCloser {
   const KeyframeStore& keyframes_;
   std::filesystem::path cache_dir_;
   StageTimings* timings_;
-  int num_accepted_ = 0;  // over the submaps finished so far
 };
 
 }  // namespace vggt_slam

@@ -44,6 +44,7 @@ class CountingPredictor : public SubmapPredictor {
                                      int submap_index,
                                      PredictorTiming* timing) override {
     ++loop_pair_passes;
+    loop_pair_indices.push_back(submap_index);
     LoopPairPrediction pair =
         inner_.PredictLoopPair(query, retrieved, submap_index, timing);
     EXPECT_EQ(pair.alpha, inner_.MatchScore(query, retrieved, nullptr));
@@ -55,6 +56,7 @@ class CountingPredictor : public SubmapPredictor {
   int submap_passes = 0;
   int match_passes = 0;
   int loop_pair_passes = 0;
+  std::vector<int> loop_pair_indices;  // in call order
 
  private:
   SubmapPredictor& inner_;
@@ -106,6 +108,19 @@ TEST(ReconstructLoops, OnePredictorPassPerVerifiedLoop) {
   for (const LoopAttempt& loop : result.loops) {
     EXPECT_EQ(loop.accepted, loop.alpha >= options.match_threshold)
         << loop.outcome;
+  }
+  // Candidate j of submap k is numbered from k and j alone (loop_closer.h),
+  // whatever the graph made of the loops before it, so the stages of a
+  // staged run can verify submaps apart.
+  ASSERT_EQ(counting.loop_pair_indices.size(), result.loops.size());
+  const int per_submap = options.retrieval.max_loops * options.lc_rerank_topk;
+  std::map<int, int> ordinal;
+  for (size_t i = 0; i < result.loops.size(); ++i) {
+    const LoopAttempt& loop = result.loops[i];
+    const int expected = kLoopSubmapBase + loop.query_submap * per_submap +
+                         ordinal[loop.query_submap]++;
+    EXPECT_EQ(counting.loop_pair_indices[i], expected) << i;
+    EXPECT_EQ(loop.loop_submap_index, loop.accepted ? expected : -1) << i;
   }
 }
 

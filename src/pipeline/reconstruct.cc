@@ -1,15 +1,21 @@
 #include "vggt_slam/pipeline/reconstruct.h"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/core/mat.hpp>
 #include <optional>
 #include <sstream>
+#include <thread>
 
+#include "bounded_queue.h"
 #include "keyframe_store.h"
 #include "loop_closer.h"
+#include "run_plan.h"
 #include "vggt_slam/backend/reconstruction.h"
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/nn/precision.h"
@@ -17,6 +23,7 @@
 #include "vggt_slam/pipeline/keyframe_embeddings.h"
 #include "vggt_slam/pipeline/report.h"
 #include "vggt_slam/pipeline/salad_descriptor_extractor.h"
+#include "vggt_slam/pipeline/stages.h"
 #include "vggt_slam/pipeline/submap_assembler.h"
 #include "vggt_slam/pipeline/vggt_submap_predictor.h"
 #include "vggt_slam/util/error.h"
@@ -39,22 +46,32 @@ constexpr int kMinImageSidePx = 32;
 // The frames of regular submap k that it adds: all but the overlap frame.
 int FirstNewFrame(int submap_index) { return submap_index == 0 ? 0 : 1; }
 
-// The run, top to bottom: list the images, start or resume the cache,
-// replay the cached submaps, then per input image decode, select keyframes,
-// and per submap predict, add to the graph, close loops and cache; finally
-// export and report.
+std::vector<int> KeyframeIndices(const SubmapPrediction& prediction) {
+  std::vector<int> indices;
+  for (const FramePrediction& frame : prediction.frames) {
+    indices.push_back(frame.keyframe_index);
+  }
+  return indices;
+}
+
+// One run of one stage (stages.h). An unstaged run (kAll), top to bottom:
+// list the images, start or resume the cache, replay the cached submaps,
+// then per input image decode and select keyframes, and per submap predict,
+// verify its loop candidates, cache and add to the graph; finally export and
+// report. The stages do the same work apart, through the cache.
 class Pipeline {
  public:
   Pipeline(const ReconstructOptions& options,
+           const StageOptions& stage,
            SubmapPredictor& predictor,
            DescriptorExtractor* extractor,
            const std::string& retrieval_note,
            const RunProvenance& provenance)
       : options_(options),
+        stage_(stage),
         predictor_(predictor),
         extractor_(extractor),
         graph_(options.backend),
-        assembler_(options.submap_size),
         cache_dir_(options.output_path / "cache"),
         loop_closer_(options,
                      predictor,
@@ -66,6 +83,8 @@ class Pipeline {
     result_.retrieval =
         extractor != nullptr ? extractor->Describe() : retrieval_note;
     result_.provenance = provenance;
+    result_.stage.stage = stage.stage;
+    result_.stage.shard = stage.shard;
     if (extractor != nullptr) {
       // Re-ranking scores lc_rerank_topk candidates per loop kept.
       RetrievalOptions retrieval = options.retrieval;
@@ -95,44 +114,146 @@ class Pipeline {
   ReconstructResult Run();
 
  private:
-  void PrepareOutput();
+  void ListInput();
+  // What the cache's run.json must hold for this run (cache.h).
+  nlohmann::json Fingerprint() const;
+  // kAll and kPlan: a fresh cache, or (--resume) the one of the same run;
+  // true when resuming.
+  bool StartCache();
+  // The later stages: the cache and plan of a plan stage with the same
+  // fingerprint.
+  void OpenPlannedCache();
+  void StageAll();
+  void StagePlan();
+  void StagePredict();
+  void StageVerify();
+  void StageFinish();
+  // Refuses a run of fewer than 2 keyframes, saying why.
+  void RequireTwoKeyframes() const;
+  // Throws InputError unless every submap has its file(s) of `stage`.
+  void RequireStageDone(ReconstructStage stage) const;
+  // False, saying so, when another task holds the shard.
+  bool ClaimShard(std::unique_ptr<ShardLock>* lock);
+  // predict and verify: `compute` for every submap of the shard, in order,
+  // under the shard's lock; it returns false for a submap found done.
+  void RunShard(const std::function<bool(int)>& compute);
   void ReplayCache(int num_cached);
-  void ProcessInput(int first_input);
-  void ProcessSubmap(std::vector<KeyframeImage> frames);
-  // The graph, retrieval and loop-closure part shared by computed and
-  // replayed submaps; `live` holds the images when computing.
-  void AddToGraph(SubmapRecord* record,
-                  const std::vector<KeyframeImage>* live,
+  // What the reading side counts, merged into the result when it ends.
+  struct ReadingTally {
+    int num_frames_read = 0;
+    std::vector<std::string> unreadable;
+    double image_reading_s = 0.0;
+    double keyframe_selection_s = 0.0;
+  };
+  // A submap's keyframes with their pixels, and the keyframes first seen in
+  // it, handed from the reading side to the network side.
+  struct AssembledSubmap {
+    std::vector<KeyframeInfo> new_keyframes;
+    std::vector<KeyframeImage> frames;
+  };
+  using KeyframeCallback =
+      std::function<void(const KeyframeInfo& info, bool resumed)>;
+  // Decodes grey and selects keyframes from input `first_input` on, calling
+  // `on_keyframe` for each (`resumed`: input `resumed_input`, the last cached
+  // keyframe, seen again); `num_keyframes` were known before. Touches
+  // neither keyframes_ nor result_, so it can run on a thread of its own.
+  void SelectKeyframes(int first_input,
+                       int resumed_input,
+                       int num_keyframes,
+                       ReadingTally* tally,
+                       const KeyframeCallback& on_keyframe);
+  // --prefetch_submaps > 0: `read` on a thread of its own, delivering into a
+  // queue of that many submaps, and `compute` on this one; the order of the
+  // submaps, and so every result, is that of the sequential run.
+  void ReadAhead(const std::function<
+                     void(const std::function<void(AssembledSubmap)>&)>& read,
+                 const std::function<void(AssembledSubmap)>& compute);
+  // kAll: everything of one submap.
+  void ComputeSubmap(std::vector<KeyframeImage> frames);
+  SubmapRecord PredictSubmap(const std::vector<KeyframeImage>& frames, int k);
+  // Verification of submap k against the submaps in database_ (0 .. k-1).
+  LoopRecord VerifySubmap(int k,
+                          const DescriptorMatrix& descriptors,
+                          const std::vector<KeyframeImage>& frames);
+  std::vector<KeyframeImage> LoadSubmapFrames(int k);
+  // The graph part shared by computed, replayed and finished submaps.
+  void AddToGraph(const SubmapRecord& record,
+                  const LoopRecord& loops,
                   SubmapSummary* summary);
   // Appends the record's embeddings (of its new keyframes) to embeddings_.
   void AddEmbeddings(const SubmapRecord& record);
+  // Export, embeddings and counts after the last submap.
+  void Conclude();
   void Export();
   void WriteEmbeddings();
   std::string StatusLine() const;
 
   const ReconstructOptions& options_;
+  const StageOptions& stage_;
   SubmapPredictor& predictor_;
   DescriptorExtractor* extractor_;
   std::unique_ptr<DescriptorDatabase> database_;
   std::unique_ptr<KeyframeEmbedder> semantic_;  // null: no embeddings
   KeyframeEmbeddings embeddings_;
   SubmapGraph graph_;
-  SubmapAssembler<KeyframeImage> assembler_;
   ImageInputList input_;
   fs::path cache_dir_;
   KeyframeStore keyframes_;
+  RunPlan plan_;  // the later stages
   ReconstructResult result_;
   LoopCloser loop_closer_;
   std::unique_ptr<ProgressBar> progress_;
+  // For the progress line, which the reading thread writes.
+  std::atomic<int> num_keyframes_seen_{0};
+  std::atomic<int> num_submaps_done_{0};
+  std::atomic<int> num_loops_done_{0};
 };
 
 ReconstructResult Pipeline::Run() {
   const Timer total;
+  ListInput();
+  switch (stage_.stage) {
+    case ReconstructStage::kAll:
+      StageAll();
+      break;
+    case ReconstructStage::kPlan:
+      StagePlan();
+      break;
+    case ReconstructStage::kPredict:
+      StagePredict();
+      break;
+    case ReconstructStage::kVerify:
+      StageVerify();
+      break;
+    case ReconstructStage::kFinish:
+      StageFinish();
+      break;
+  }
+  result_.num_keyframes = keyframes_.size();
+  result_.num_submaps = static_cast<int>(result_.submaps.size());
+  result_.peak_rss_bytes = PeakRssBytes();
+  result_.peak_cuda_bytes = PeakCudaMemoryBytes();
+  result_.timings.total_s = total.ElapsedSeconds();
+  if (stage_.stage == ReconstructStage::kAll ||
+      stage_.stage == ReconstructStage::kFinish) {
+    WriteReconstructReport(
+        options_.output_path / "report.json", options_, result_);
+  }
+  return result_;
+}
+
+void Pipeline::ListInput() {
   input_ = ListInputImages(options_.image_path, options_.input);
   result_.num_listed = input_.num_listed;
   result_.num_images = static_cast<int>(input_.images.size());
   result_.num_non_images = input_.num_non_images;
-  LogInfo("reconstruct: " + std::to_string(input_.images.size()) +
+  const std::string stage =
+      stage_.stage == ReconstructStage::kAll
+          ? ""
+          : std::string(" --stage ") + ReconstructStageName(stage_.stage) +
+                (stage_.shard.count > 1 ? " --shard " + stage_.shard.Name()
+                                        : "");
+  LogInfo("reconstruct" + stage + ": " + std::to_string(input_.images.size()) +
           " images in " + options_.image_path.string() +
           (input_.from_rgb_txt ? " (rgb.txt)" : "") +
           (input_.num_non_images > 0
@@ -148,74 +269,306 @@ ReconstructResult Pipeline::Run() {
   } else {
     LogInfo("reconstruct: retrieval " + result_.retrieval);
   }
-  PrepareOutput();
-
-  const int num_cached = options_.resume ? CountCachedSubmaps(cache_dir_) : 0;
-  progress_ = std::make_unique<ProgressBar>(
-      "reconstruct", static_cast<long long>(input_.images.size()));
-  int first_input = 0;
-  if (num_cached > 0) {
-    ReplayCache(num_cached);
-    // The selector restarts on the last keyframe exactly as it was left
-    // there: a fresh selector makes it a keyframe and detects the same
-    // corners on it.
-    first_input = keyframes_.back().input_index;
-  }
-  ProcessInput(first_input);
-  if (auto last = assembler_.Finish()) ProcessSubmap(std::move(*last));
-  progress_->Finish();
-  if (keyframes_.size() < 2) {
-    const int usable = result_.num_frames_read;
-    if (usable < 2) {
-      VGGT_SLAM_THROW_INPUT(
-          options_.image_path.string()
-          << ": " << usable << " usable image(s) of " << input_.images.size()
-          << "; at least 2 are needed"
-          << (result_.unreadable.empty()
-                  ? ""
-                  : " (unreadable: " + result_.unreadable.front() + ")"));
-    }
-    VGGT_SLAM_THROW_INPUT(options_.image_path.string()
-                          << ": the " << usable
-                          << " images gave 1 keyframe (the camera does not "
-                             "move by --min_disparity "
-                          << options_.keyframes.min_disparity_px
-                          << " px); at least 2 keyframes are needed: lower "
-                             "--min_disparity");
-  }
-  Export();
-  if (semantic_ != nullptr) WriteEmbeddings();
-  result_.num_keyframes = keyframes_.size();
-  result_.num_nodes = graph_.num_nodes();
-  result_.num_edges = graph_.num_edges();
-  result_.final_cost = graph_.TotalCost();
-  for (const SubmapSummary& submap : result_.submaps) {
-    result_.cache_bytes += submap.cache_bytes;
-  }
-  result_.peak_rss_bytes = PeakRssBytes();
-  result_.peak_cuda_bytes = PeakCudaMemoryBytes();
-  result_.timings.total_s = total.ElapsedSeconds();
-  WriteReconstructReport(
-      options_.output_path / "report.json", options_, result_);
-  return result_;
 }
 
-void Pipeline::PrepareOutput() {
+void Pipeline::StageAll() {
+  const int num_cached = StartCache() ? CountCachedSubmaps(cache_dir_) : 0;
+  progress_ = std::make_unique<ProgressBar>(
+      "reconstruct", static_cast<long long>(input_.images.size()));
+  if (num_cached > 0) ReplayCache(num_cached);
+  // The reading side (decoding, keyframe selection, the keyframes' colour)
+  // runs ahead of the network side; keyframes_ belongs to the network side,
+  // so new keyframes travel with the submap they complete.
+  const int num_known = keyframes_.size();
+  const int resumed_input = num_known > 0 ? keyframes_.back().input_index : -1;
+  ReadingTally tally;
+  const auto read = [&](const std::function<void(AssembledSubmap)>& deliver) {
+    SubmapAssembler<KeyframeImage> assembler(options_.submap_size);
+    AssembledSubmap next;
+    int index = num_known;
+    // The selector restarts on the last cached keyframe exactly as it was
+    // left there: a fresh selector makes it a keyframe and detects the same
+    // corners on it; it is the overlap frame of the next submap.
+    SelectKeyframes(std::max(resumed_input, 0),
+                    resumed_input,
+                    num_known,
+                    &tally,
+                    [&](const KeyframeInfo& info, bool resumed) {
+                      const int keyframe = resumed ? index - 1 : index++;
+                      if (!resumed) next.new_keyframes.push_back(info);
+                      const Timer timer;
+                      KeyframeImage image = LoadKeyframe(info, keyframe);
+                      tally.image_reading_s += timer.ElapsedSeconds();
+                      if (auto frames = assembler.Add(std::move(image))) {
+                        next.frames = std::move(*frames);
+                        deliver(std::move(next));
+                        next = {};
+                      }
+                    });
+    if (auto frames = assembler.Finish()) {
+      next.frames = std::move(*frames);
+      deliver(std::move(next));
+    }
+  };
+  const auto compute = [&](AssembledSubmap submap) {
+    for (KeyframeInfo& info : submap.new_keyframes) {
+      keyframes_.Add(std::move(info));
+    }
+    ComputeSubmap(std::move(submap.frames));
+  };
+  if (options_.prefetch_submaps == 0) {
+    read(compute);
+  } else {
+    ReadAhead(read, compute);
+  }
+  result_.num_frames_read += tally.num_frames_read;
+  result_.unreadable.insert(result_.unreadable.end(),
+                            tally.unreadable.begin(),
+                            tally.unreadable.end());
+  result_.timings.image_reading_s += tally.image_reading_s;
+  result_.timings.keyframe_selection_s += tally.keyframe_selection_s;
+  progress_->Finish();
+  RequireTwoKeyframes();
+  Conclude();
+}
+
+void Pipeline::ReadAhead(
+    const std::function<void(const std::function<void(AssembledSubmap)>&)>&
+        read,
+    const std::function<void(AssembledSubmap)>& compute) {
+  BoundedQueue<AssembledSubmap> queue(options_.prefetch_submaps);
+  // Thrown on the reading thread when the network side has stopped.
+  struct Stopped {};
+  std::exception_ptr reading_error;
+  std::thread reader([&] {
+    try {
+      read([&](AssembledSubmap submap) {
+        if (!queue.Push(std::move(submap))) throw Stopped{};
+      });
+    } catch (const Stopped&) {
+    } catch (...) {
+      reading_error = std::current_exception();
+    }
+    queue.Close();
+  });
+  try {
+    while (true) {
+      const Timer wait;
+      std::optional<AssembledSubmap> submap = queue.Pop();
+      result_.timings.input_wait_s += wait.ElapsedSeconds();
+      if (!submap) break;
+      compute(std::move(*submap));
+    }
+  } catch (...) {
+    queue.Close();
+    reader.join();
+    throw;
+  }
+  reader.join();
+  if (reading_error) std::rethrow_exception(reading_error);
+}
+
+void Pipeline::StagePlan() {
+  if (StartCache() && fs::is_regular_file(RunPlanPath(cache_dir_))) {
+    // The fingerprint matched, so the plan is this run's.
+    plan_ = ReadRunPlan(RunPlanPath(cache_dir_));
+    for (const KeyframeInfo& info : plan_.keyframes) keyframes_.Add(info);
+    result_.num_frames_read = plan_.num_frames_read;
+    result_.stage.num_cached = static_cast<int>(plan_.submaps.size());
+    LogInfo("reconstruct: kept the plan " + RunPlanPath(cache_dir_).string() +
+            " (" + std::to_string(plan_.submaps.size()) + " submaps)");
+    return;
+  }
+  progress_ = std::make_unique<ProgressBar>(
+      "plan", static_cast<long long>(input_.images.size()));
+  ReadingTally tally;
+  SelectKeyframes(0, -1, 0, &tally, [&](const KeyframeInfo& info, bool) {
+    keyframes_.Add(info);
+  });
+  result_.num_frames_read = tally.num_frames_read;
+  result_.unreadable = tally.unreadable;
+  result_.timings.image_reading_s = tally.image_reading_s;
+  result_.timings.keyframe_selection_s = tally.keyframe_selection_s;
+  progress_->Finish();
+  RequireTwoKeyframes();
+  for (int i = 0; i < keyframes_.size(); ++i) {
+    plan_.keyframes.push_back(keyframes_.at(i));
+  }
+  plan_.submaps =
+      GroupKeyframesIntoSubmaps(keyframes_.size(), options_.submap_size);
+  plan_.num_frames_read = result_.num_frames_read;
+  plan_.unreadable = result_.unreadable;
+  WriteRunPlan(RunPlanPath(cache_dir_), plan_);
+  result_.stage.num_computed = static_cast<int>(plan_.submaps.size());
+  LogInfo("reconstruct: planned " + std::to_string(plan_.submaps.size()) +
+          " submaps of " + std::to_string(keyframes_.size()) +
+          " keyframes in " + RunPlanPath(cache_dir_).string());
+}
+
+void Pipeline::StagePredict() {
+  OpenPlannedCache();
+  RunShard([&](int k) {
+    const fs::path path = SubmapCachePath(cache_dir_, k);
+    if (options_.resume && fs::exists(path)) return false;
+    const SubmapRecord record = PredictSubmap(LoadSubmapFrames(k), k);
+    const Timer timer;
+    WriteSubmapRecord(path, record);
+    result_.timings.cache_s += timer.ElapsedSeconds();
+    return true;
+  });
+}
+
+void Pipeline::StageVerify() {
+  OpenPlannedCache();
+  RequireStageDone(ReconstructStage::kPredict);
+  int num_in_database = 0;
+  RunShard([&](int k) {
+    const fs::path path = LoopCachePath(cache_dir_, k);
+    if (options_.resume && fs::exists(path)) return false;
+    LoopRecord loops;
+    loops.submap_index = k;
+    if (database_ != nullptr) {
+      // Candidates come from the submaps before k, as in an unstaged run.
+      const Timer timer;
+      for (; num_in_database < k; ++num_in_database) {
+        database_->AddSubmap(num_in_database,
+                             ReadCachedDescriptors(
+                                 SubmapCachePath(cache_dir_, num_in_database)));
+      }
+      const DescriptorMatrix descriptors =
+          ReadCachedDescriptors(SubmapCachePath(cache_dir_, k));
+      result_.timings.cache_s += timer.ElapsedSeconds();
+      loops = VerifySubmap(k, descriptors, LoadSubmapFrames(k));
+    }
+    const Timer timer;
+    WriteLoopRecord(path, loops);
+    result_.timings.cache_s += timer.ElapsedSeconds();
+    return true;
+  });
+}
+
+void Pipeline::RunShard(const std::function<bool(int)>& compute) {
+  std::unique_ptr<ShardLock> lock;
+  if (!ClaimShard(&lock)) return;
+  const Shard& shard = stage_.shard;
+  const int num_submaps = static_cast<int>(plan_.submaps.size());
+  progress_ = std::make_unique<ProgressBar>(
+      ReconstructStageName(stage_.stage),
+      (num_submaps - shard.index + shard.count - 1) / shard.count);
+  int done = 0;
+  for (int k = shard.index; k < num_submaps; k += shard.count) {
+    ++(compute(k) ? result_.stage.num_computed : result_.stage.num_cached);
+    progress_->Update(++done, StatusLine());
+  }
+  progress_->Finish();
+}
+
+void Pipeline::StageFinish() {
+  OpenPlannedCache();
+  RequireStageDone(ReconstructStage::kPredict);
+  RequireStageDone(ReconstructStage::kVerify);
+  const int num_submaps = static_cast<int>(plan_.submaps.size());
+  progress_ = std::make_unique<ProgressBar>("finish", num_submaps);
+  for (int k = 0; k < num_submaps; ++k) {
+    const Timer timer;
+    const fs::path path = SubmapCachePath(cache_dir_, k);
+    const SubmapRecord record = ReadSubmapRecord(path);
+    const LoopRecord loops = ReadLoopRecord(LoopCachePath(cache_dir_, k));
+    result_.timings.cache_s += timer.ElapsedSeconds();
+    if (record.prediction.submap_index != k || loops.submap_index != k ||
+        KeyframeIndices(record.prediction) != plan_.submaps[k]) {
+      VGGT_SLAM_THROW_INPUT("cache file " << path.string()
+                                          << " does not match the plan "
+                                          << RunPlanPath(cache_dir_).string()
+                                          << "; start over with --overwrite 1");
+    }
+    SubmapSummary summary;
+    summary.from_cache = true;
+    summary.predictor_s = record.preprocess_s + record.network_s;
+    summary.cache_bytes =
+        FileSizeOrZero(path) + FileSizeOrZero(LoopCachePath(cache_dir_, k));
+    AddToGraph(record, loops, &summary);
+    result_.stage.num_cached += 1;
+    progress_->Update(k + 1, StatusLine());
+  }
+  progress_->Finish();
+  Conclude();
+}
+
+void Pipeline::RequireTwoKeyframes() const {
+  if (keyframes_.size() >= 2) return;
+  const int usable = result_.num_frames_read;
+  if (usable < 2) {
+    VGGT_SLAM_THROW_INPUT(
+        options_.image_path.string()
+        << ": " << usable << " usable image(s) of " << input_.images.size()
+        << "; at least 2 are needed"
+        << (result_.unreadable.empty()
+                ? ""
+                : " (unreadable: " + result_.unreadable.front() + ")"));
+  }
+  VGGT_SLAM_THROW_INPUT(options_.image_path.string()
+                        << ": the " << usable
+                        << " images gave 1 keyframe (the camera does not "
+                           "move by --min_disparity "
+                        << options_.keyframes.min_disparity_px
+                        << " px); at least 2 keyframes are needed: lower "
+                           "--min_disparity");
+}
+
+void Pipeline::RequireStageDone(ReconstructStage stage) const {
+  int missing = 0;
+  fs::path first_missing;
+  for (int k = 0; k < static_cast<int>(plan_.submaps.size()); ++k) {
+    const fs::path path = stage == ReconstructStage::kPredict
+                              ? SubmapCachePath(cache_dir_, k)
+                              : LoopCachePath(cache_dir_, k);
+    if (!fs::exists(path)) {
+      if (missing++ == 0) first_missing = path;
+    }
+  }
+  if (missing > 0) {
+    VGGT_SLAM_THROW_INPUT("--stage "
+                          << ReconstructStageName(stage_.stage)
+                          << " needs every submap through --stage "
+                          << ReconstructStageName(stage) << ": " << missing
+                          << " of " << plan_.submaps.size()
+                          << " are missing (first: " << first_missing.string()
+                          << "); run or finish that stage first");
+  }
+}
+
+bool Pipeline::ClaimShard(std::unique_ptr<ShardLock>* lock) {
+  ClaimShardCount(cache_dir_, stage_.stage, stage_.shard);
+  *lock = std::make_unique<ShardLock>(cache_dir_, stage_.stage, stage_.shard);
+  if ((*lock)->owned()) return true;
+  result_.stage.duplicate_of = (*lock)->holder();
+  LogInfo(std::string("reconstruct: shard ") + stage_.shard.Name() + " of " +
+          ReconstructStageName(stage_.stage) +
+          " is being run by another task (" + result_.stage.duplicate_of +
+          "); this one has nothing to do");
+  return false;
+}
+
+nlohmann::json Pipeline::Fingerprint() const {
   std::vector<std::string> names;
   for (const InputImage& image : input_.images) names.push_back(image.name);
-  const nlohmann::json fingerprint =
-      RunFingerprint(options_,
-                     names,
-                     result_.provenance.model_files,
-                     result_.predictor,
-                     result_.retrieval,
-                     result_.semantic.model_id);
+  return RunFingerprint(options_,
+                        names,
+                        result_.provenance.model_files,
+                        result_.predictor,
+                        result_.retrieval,
+                        result_.semantic.model_id);
+}
+
+bool Pipeline::StartCache() {
+  const nlohmann::json fingerprint = Fingerprint();
   if (options_.resume && HasRunManifest(cache_dir_)) {
     CheckRunManifest(cache_dir_, fingerprint, options_.output_path);
     CreateWritableDirectory(cache_dir_);
     LogInfo("reconstruct: resuming the run in " +
             options_.output_path.string());
-    return;
+    return true;
   }
   CheckExportFolder(options_.output_path, options_.exports.overwrite);
   std::error_code error;
@@ -228,17 +581,37 @@ void Pipeline::PrepareOutput() {
   fs::remove(KeyframeEmbeddingsPath(options_.output_path), error);
   CreateWritableDirectory(cache_dir_);
   WriteRunManifest(cache_dir_, fingerprint);
+  return false;
+}
+
+void Pipeline::OpenPlannedCache() {
+  if (!HasRunManifest(cache_dir_)) {
+    VGGT_SLAM_THROW_INPUT("--stage " << ReconstructStageName(stage_.stage)
+                                     << ": " << cache_dir_.string()
+                                     << " holds no run; run --stage plan "
+                                        "first");
+  }
+  CheckRunManifest(cache_dir_, Fingerprint(), options_.output_path);
+  plan_ = ReadRunPlan(RunPlanPath(cache_dir_));
+  for (const KeyframeInfo& info : plan_.keyframes) keyframes_.Add(info);
+  for (const std::vector<int>& submap : plan_.submaps) {
+    keyframes_.AddSubmap(submap);
+  }
+  result_.num_frames_read = plan_.num_frames_read;
+  result_.unreadable = plan_.unreadable;
 }
 
 void Pipeline::ReplayCache(int num_cached) {
   for (int k = 0; k < num_cached; ++k) {
     const Timer cache_timer;
     const fs::path path = SubmapCachePath(cache_dir_, k);
-    SubmapRecord record = ReadSubmapRecord(path);
+    const SubmapRecord record = ReadSubmapRecord(path);
+    const LoopRecord loops = ReadLoopRecord(LoopCachePath(cache_dir_, k));
     result_.timings.cache_s += cache_timer.ElapsedSeconds();
     const std::vector<FramePrediction>& frames = record.prediction.frames;
     const int overlap_keyframe = keyframes_.size() - 1;
-    if (record.prediction.submap_index != k || frames.size() < 2 ||
+    if (record.prediction.submap_index != k || loops.submap_index != k ||
+        frames.size() < 2 ||
         (k > 0 && frames[0].keyframe_index != overlap_keyframe)) {
       VGGT_SLAM_THROW_INPUT("cache file " << path.string()
                                           << " does not continue the cached "
@@ -264,12 +637,14 @@ void Pipeline::ReplayCache(int num_cached) {
                       info.original_width,
                       info.original_height});
     }
+    keyframes_.AddSubmap(KeyframeIndices(record.prediction));
+    if (database_ != nullptr) database_->AddSubmap(k, record.descriptors);
     SubmapSummary summary;
     summary.from_cache = true;
-    summary.fallbacks = record.fallbacks;
     summary.predictor_s = record.preprocess_s + record.network_s;
-    summary.cache_bytes = FileSizeOrZero(path);
-    AddToGraph(&record, nullptr, &summary);
+    summary.cache_bytes =
+        FileSizeOrZero(path) + FileSizeOrZero(LoopCachePath(cache_dir_, k));
+    AddToGraph(record, loops, &summary);
     ++result_.num_resumed_submaps;
   }
   LogInfo("reconstruct: resumed " + std::to_string(num_cached) + " submaps (" +
@@ -277,12 +652,17 @@ void Pipeline::ReplayCache(int num_cached) {
           cache_dir_.string());
 }
 
-void Pipeline::ProcessInput(int first_input) {
+void Pipeline::SelectKeyframes(int first_input,
+                               int resumed_input,
+                               int num_keyframes,
+                               ReadingTally* tally,
+                               const KeyframeCallback& on_keyframe) {
   std::unique_ptr<KeyframeSelector> selector;
   int keyframe_width = 0;
   int keyframe_height = 0;
   for (int i = first_input; i < static_cast<int>(input_.images.size()); ++i) {
     const InputImage& input = input_.images[i];
+    const bool resumed_keyframe = i == resumed_input;
     Timer timer;
     // Grey for tracking; colour is decoded for keyframes only.
     ImageU8 image;
@@ -295,22 +675,20 @@ void Pipeline::ProcessInput(int first_input) {
                                        << " px per side are needed");
       }
     } catch (const InputError& error) {
-      if (!keyframes_.empty() && i == keyframes_.back().input_index) {
+      if (resumed_keyframe) {
         VGGT_SLAM_THROW_INPUT("cannot resume: the last cached keyframe "
                               << input.path.string()
                               << " is unreadable now: " << error.what());
       }
-      result_.timings.image_reading_s += timer.ElapsedSeconds();
+      tally->image_reading_s += timer.ElapsedSeconds();
       LogWarning("skipping " + input.path.string() + ": " + error.what());
-      result_.unreadable.push_back(input.path.string() + ": " + error.what());
+      tally->unreadable.push_back(input.path.string() + ": " + error.what());
       progress_->Update(i + 1, StatusLine());
       continue;
     }
-    result_.timings.image_reading_s += timer.ElapsedSeconds();
+    tally->image_reading_s += timer.ElapsedSeconds();
     timer.Restart();
-    const bool resumed_keyframe =
-        !keyframes_.empty() && i == keyframes_.back().input_index;
-    if (!resumed_keyframe) ++result_.num_frames_read;
+    if (!resumed_keyframe) ++tally->num_frames_read;
     const cv::Mat gray(image.height,
                        image.width,
                        CV_8UC1,
@@ -325,52 +703,79 @@ void Pipeline::ProcessInput(int first_input) {
       selector = std::make_unique<KeyframeSelector>(options_.keyframes);
     }
     const KeyframeDecision decision = selector->Process(gray);
-    result_.timings.keyframe_selection_s += timer.ElapsedSeconds();
+    tally->keyframe_selection_s += timer.ElapsedSeconds();
     if (decision.is_keyframe) {
       keyframe_width = image.width;
       keyframe_height = image.height;
-    }
-    if (decision.is_keyframe) {
-      // A resumed run restarts on its last cached keyframe: the overlap
-      // frame of the next submap, already in keyframes_.
+      // A resumed run restarts on its last cached keyframe, the overlap
+      // frame of the next submap, already known.
       if (!resumed_keyframe) {
-        keyframes_.Add({i,
-                        input.name,
-                        input.path,
-                        input.timestamp_s,
-                        image.width,
-                        image.height});
-        LogVerbose("reconstruct: keyframe " +
-                   std::to_string(keyframes_.size() - 1) + " = " + input.name +
-                   " (" + decision.reason + ", " +
+        LogVerbose("reconstruct: keyframe " + std::to_string(num_keyframes) +
+                   " = " + input.name + " (" + decision.reason + ", " +
                    std::to_string(decision.num_tracked) + " corners, " +
                    FormatFixed(decision.mean_disparity_px, 1) + " px)");
+        ++num_keyframes;
+        num_keyframes_seen_ = num_keyframes;
       }
-      KeyframeImage keyframe;
-      keyframe.keyframe_index = keyframes_.size() - 1;
-      keyframe.input_index = i;
-      keyframe.image_name = input.name;
-      keyframe.path = input.path;
-      keyframe.timestamp_s = input.timestamp_s;
-      timer.Restart();
-      keyframe.image = ReadImage(input.path);
-      result_.timings.image_reading_s += timer.ElapsedSeconds();
-      if (auto submap = assembler_.Add(std::move(keyframe))) {
-        ProcessSubmap(std::move(*submap));
-      }
+      on_keyframe({i,
+                   input.name,
+                   input.path,
+                   input.timestamp_s,
+                   image.width,
+                   image.height},
+                  resumed_keyframe);
     }
     progress_->Update(i + 1, StatusLine());
   }
 }
 
 std::string Pipeline::StatusLine() const {
-  return std::to_string(keyframes_.size()) + " keyframes, " +
-         std::to_string(result_.submaps.size()) + " submaps, " +
-         std::to_string(result_.num_loops_accepted) + " loops";
+  if (stage_.stage == ReconstructStage::kPredict ||
+      stage_.stage == ReconstructStage::kVerify) {
+    return std::to_string(result_.stage.num_computed) + " computed, " +
+           std::to_string(result_.stage.num_cached) + " cached";
+  }
+  return std::to_string(num_keyframes_seen_.load()) + " keyframes, " +
+         std::to_string(num_submaps_done_.load()) + " submaps, " +
+         std::to_string(num_loops_done_.load()) + " loops";
 }
 
-void Pipeline::ProcessSubmap(std::vector<KeyframeImage> frames) {
+std::vector<KeyframeImage> Pipeline::LoadSubmapFrames(int k) {
+  std::vector<KeyframeImage> frames;
+  const Timer timer;
+  for (int keyframe : plan_.submaps.at(k)) {
+    frames.push_back(keyframes_.Load(keyframe));
+  }
+  result_.timings.image_reading_s += timer.ElapsedSeconds();
+  return frames;
+}
+
+void Pipeline::ComputeSubmap(std::vector<KeyframeImage> frames) {
   const int k = static_cast<int>(result_.submaps.size());
+  const SubmapRecord record = PredictSubmap(frames, k);
+  keyframes_.AddSubmap(KeyframeIndices(record.prediction));
+  Timer timer;
+  const fs::path path = SubmapCachePath(cache_dir_, k);
+  WriteSubmapRecord(path, record);
+  result_.timings.cache_s += timer.ElapsedSeconds();
+  const LoopRecord loops = VerifySubmap(k, record.descriptors, frames);
+  if (database_ != nullptr) {
+    timer.Restart();
+    database_->AddSubmap(k, record.descriptors);
+    result_.timings.retrieval_s += timer.ElapsedSeconds();
+  }
+  timer.Restart();
+  const fs::path loops_path = LoopCachePath(cache_dir_, k);
+  WriteLoopRecord(loops_path, loops);
+  result_.timings.cache_s += timer.ElapsedSeconds();
+  SubmapSummary summary;
+  summary.predictor_s = record.preprocess_s + record.network_s;
+  summary.cache_bytes = FileSizeOrZero(path) + FileSizeOrZero(loops_path);
+  AddToGraph(record, loops, &summary);
+}
+
+SubmapRecord Pipeline::PredictSubmap(const std::vector<KeyframeImage>& frames,
+                                     int k) {
   std::vector<const KeyframeImage*> pointers;
   for (const KeyframeImage& frame : frames) pointers.push_back(&frame);
   SubmapRecord record;
@@ -399,37 +804,42 @@ void Pipeline::ProcessSubmap(std::vector<KeyframeImage> frames) {
   result_.timings.preprocessing_s += timing.preprocess_s;
   result_.timings.network_s += timing.network_s;
   result_.timings.retrieval_s += record.retrieval_s;
-  SubmapSummary summary;
-  summary.fallbacks = record.fallbacks;
-  summary.predictor_s = timing.preprocess_s + timing.network_s;
   for (const std::string& fallback : record.fallbacks) {
     LogWarning("submap " + std::to_string(k) + ": " + fallback);
   }
-  AddToGraph(&record, &frames, &summary);
-  const Timer cache_timer;
-  const fs::path path = SubmapCachePath(cache_dir_, k);
-  WriteSubmapRecord(path, record);
-  result_.timings.cache_s += cache_timer.ElapsedSeconds();
-  result_.submaps.back().cache_bytes = FileSizeOrZero(path);
+  return record;
 }
 
-void Pipeline::AddToGraph(SubmapRecord* record,
-                          const std::vector<KeyframeImage>* live,
-                          SubmapSummary* summary) {
-  const SubmapPrediction& prediction = record->prediction;
-  const int k = prediction.submap_index;
-  std::vector<int> keyframe_indices;
-  for (const FramePrediction& frame : prediction.frames) {
-    keyframe_indices.push_back(frame.keyframe_index);
+LoopRecord Pipeline::VerifySubmap(int k,
+                                  const DescriptorMatrix& descriptors,
+                                  const std::vector<KeyframeImage>& frames) {
+  if (database_ == nullptr) {
+    LoopRecord none;
+    none.submap_index = k;
+    return none;
   }
-  keyframes_.AddSubmap(keyframe_indices);
-  if (semantic_ != nullptr) AddEmbeddings(*record);
-  summary->submap_index = k;
-  summary->first_keyframe = keyframe_indices.front();
-  summary->last_keyframe = keyframe_indices.back();
-  summary->num_frames = static_cast<int>(keyframe_indices.size());
+  const Timer timer;
+  const std::vector<LoopCandidate> candidates =
+      database_->FindLoopCandidates(k, descriptors);
+  result_.timings.retrieval_s += timer.ElapsedSeconds();
+  return loop_closer_.Verify(k, candidates, frames);
+}
 
-  Timer timer;
+void Pipeline::AddToGraph(const SubmapRecord& record,
+                          const LoopRecord& loops,
+                          SubmapSummary* summary) {
+  const SubmapPrediction& prediction = record.prediction;
+  const int k = prediction.submap_index;
+  if (semantic_ != nullptr) AddEmbeddings(record);
+  summary->submap_index = k;
+  summary->first_keyframe = prediction.frames.front().keyframe_index;
+  summary->last_keyframe = prediction.frames.back().keyframe_index;
+  summary->num_frames = static_cast<int>(prediction.frames.size());
+  summary->fallbacks = record.fallbacks;
+  summary->fallbacks.insert(
+      summary->fallbacks.end(), loops.fallbacks.begin(), loops.fallbacks.end());
+
+  const Timer timer;
   const SubmapUpdate update = graph_.AddSubmap(prediction);
   result_.timings.optimisation_s += timer.ElapsedSeconds();
   summary->solve = update.solve;
@@ -443,29 +853,19 @@ void Pipeline::AddToGraph(SubmapRecord* record,
       summary->scale_num_pixels = edge.alignment.num_pixels;
     }
   }
-
-  if (database_ != nullptr) {
-    timer.Restart();
-    if (live != nullptr) {
-      const std::vector<LoopCandidate> candidates =
-          database_->FindLoopCandidates(k, record->descriptors);
-      result_.timings.retrieval_s += timer.ElapsedSeconds();
-      loop_closer_.Verify(candidates, *live, record, summary);
-    } else {
-      loop_closer_.Replay(*record, summary);
-    }
-    timer.Restart();
-    database_->AddSubmap(k, record->descriptors);
-    result_.timings.retrieval_s += timer.ElapsedSeconds();
-  }
-  for (const LoopAttempt& attempt : record->loops) {
+  const std::vector<LoopAttempt> attempts =
+      loop_closer_.Apply(prediction, loops, summary);
+  for (const LoopAttempt& attempt : attempts) {
     result_.loops.push_back(attempt);
     if (attempt.accepted) ++result_.num_loops_accepted;
   }
   result_.submaps.push_back(*summary);
   result_.num_submaps = static_cast<int>(result_.submaps.size());
+  num_submaps_done_ = result_.num_submaps;
+  num_loops_done_ = result_.num_loops_accepted;
+  num_keyframes_seen_ = std::max(num_keyframes_seen_.load(), keyframes_.size());
 
-  LogInfo(SubmapLogLine(*summary, record->loops, database_ != nullptr));
+  LogInfo(SubmapLogLine(*summary, attempts, database_ != nullptr));
 }
 
 void Pipeline::AddEmbeddings(const SubmapRecord& record) {
@@ -491,6 +891,17 @@ void Pipeline::AddEmbeddings(const SubmapRecord& record) {
     const KeyframeInfo& info = keyframes_.at(frames[f].keyframe_index);
     embeddings_.keyframes.push_back(
         {frames[f].keyframe_index, info.name, fs::absolute(info.path), k, f});
+  }
+}
+
+void Pipeline::Conclude() {
+  Export();
+  if (semantic_ != nullptr) WriteEmbeddings();
+  result_.num_nodes = graph_.num_nodes();
+  result_.num_edges = graph_.num_edges();
+  result_.final_cost = graph_.TotalCost();
+  for (const SubmapSummary& submap : result_.submaps) {
+    result_.cache_bytes += submap.cache_bytes;
   }
 }
 
@@ -615,6 +1026,10 @@ bool ReconstructOptions::Check(std::string* why) const {
       match_layer >= 0, "--match_layer", match_layer, ">= 0");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       lc_rerank_topk >= 1, "--lc_rerank_topk", lc_rerank_topk, ">= 1");
+  VGGT_SLAM_CHECK_OPTION_NAMED(prefetch_submaps >= 0 && prefetch_submaps <= 64,
+                               "--prefetch_submaps",
+                               prefetch_submaps,
+                               "in [0, 64]");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       camera_model != CameraModel::kKnown ||
           (intrinsics[0] > 0.0 && intrinsics[1] > 0.0),
@@ -634,17 +1049,20 @@ ReconstructResult RunReconstruction(const ReconstructOptions& options,
                                     SubmapPredictor& predictor,
                                     DescriptorExtractor* extractor,
                                     const std::string& retrieval_note,
-                                    const RunProvenance& provenance) {
+                                    const RunProvenance& provenance,
+                                    const StageOptions& stage) {
   std::string why;
-  if (!options.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
-  Pipeline pipeline(options, predictor, extractor, retrieval_note, provenance);
+  if (!options.Check(&why) || !stage.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
+  Pipeline pipeline(
+      options, stage, predictor, extractor, retrieval_note, provenance);
   return pipeline.Run();
 }
 
 ReconstructResult Reconstruct(const ReconstructOptions& options,
+                              const StageOptions& stage,
                               const RecordedModels* recorded) {
   std::string why;
-  if (!options.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
+  if (!options.Check(&why) || !stage.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
   // Cheap input checks first, so that a bad folder fails before a network
   // loads for minutes.
   const ImageInputList input =
@@ -655,7 +1073,10 @@ ReconstructResult Reconstruct(const ReconstructOptions& options,
                           << input.images.front().path.string()
                           << "); at least 2 are needed");
   }
-  if (!options.resume || !HasRunManifest(options.output_path / "cache")) {
+  const bool starts_cache = stage.stage == ReconstructStage::kAll ||
+                            stage.stage == ReconstructStage::kPlan;
+  if (starts_cache &&
+      (!options.resume || !HasRunManifest(options.output_path / "cache"))) {
     CheckExportFolder(options.output_path, options.exports.overwrite);
   }
   RunProvenance provenance;
@@ -676,7 +1097,7 @@ ReconstructResult Reconstruct(const ReconstructOptions& options,
     check_models();
     SimSubmapPredictor predictor(options.sim);
     SimDescriptorExtractor truth(predictor);
-    return RunReconstruction(options, predictor, &truth, "", provenance);
+    return RunReconstruction(options, predictor, &truth, "", provenance, stage);
   }
   // The small files first, so that a changed one fails before the network
   // loads.
@@ -707,7 +1128,8 @@ ReconstructResult Reconstruct(const ReconstructOptions& options,
                            predictor,
                            salad.get(),
                            "no --retrieval_model_path (SALAD) given",
-                           provenance);
+                           provenance,
+                           stage);
 }
 
 }  // namespace vggt_slam

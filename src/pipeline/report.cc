@@ -47,6 +47,7 @@ json TimingsJson(const StageTimings& timings, int num_keyframes) {
       {"semantic", timings.semantic_s},
       {"cache", timings.cache_s},
       {"export", timings.export_s},
+      {"input_wait", timings.input_wait_s},
       {"total", timings.total_s}};
   json total = json::object();
   json per_keyframe = json::object();

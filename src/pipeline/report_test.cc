@@ -110,6 +110,7 @@ ReconstructResult HandResult() {
   StageTimings& t = result.timings;
   t.image_reading_s = 1.0;
   t.keyframe_selection_s = 2.0;
+  t.input_wait_s = 0.25;
   t.preprocessing_s = 0.5;
   t.network_s = 30.0;
   t.retrieval_s = 0.25;
@@ -311,8 +312,11 @@ TEST(Report, TimingsPerKeyframeAreTotalsOverKeyframes) {
   EXPECT_DOUBLE_EQ(per_keyframe.at("total").get<double>(), 46.0 / 20.0);
   EXPECT_EQ(total.at("network"), 30.0);
   EXPECT_EQ(total.at("semantic"), 2.0);
-  EXPECT_EQ(total.size(), 11u);
-  EXPECT_EQ(per_keyframe.size(), 11u);
+  // The ten stages, the network side's wait for the reading side (which
+  // overlaps the reading stages) and the total.
+  EXPECT_EQ(total.at("input_wait"), 0.25);
+  EXPECT_EQ(total.size(), 12u);
+  EXPECT_EQ(per_keyframe.size(), 12u);
 }
 
 // The keyframe embeddings' section: null when off, else the model and count.

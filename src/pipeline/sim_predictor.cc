@@ -1,6 +1,8 @@
 #include "vggt_slam/pipeline/sim_predictor.h"
 
+#include <chrono>
 #include <sstream>
+#include <thread>
 
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/options.h"
@@ -17,6 +19,9 @@ bool SimPredictorOptions::Check(std::string* why) const {
       descriptor_position_scale_m > 0.0, descriptor_position_scale_m, "> 0");
   VGGT_SLAM_CHECK_OPTION(
       descriptor_axis_scale > 0.0, descriptor_axis_scale, "> 0");
+  VGGT_SLAM_CHECK_OPTION(network_s >= 0.0 && network_s <= 3600.0,
+                         network_s,
+                         "seconds in [0, 3600]");
   return true;
 }
 
@@ -81,6 +86,10 @@ SubmapPrediction SimSubmapPredictor::PredictSubmap(
   SubmapPrediction prediction =
       simulator_->MakeExternalSubmap(sequence_frames, keyframes, submap_index);
   prediction.is_loop_closure = is_loop_closure;
+  if (!is_loop_closure && options_.network_s > 0.0) {
+    std::this_thread::sleep_for(
+        std::chrono::duration<double>(options_.network_s));
+  }
   for (size_t f = 0; f < frames.size(); ++f) {
     prediction.frames[f].image_name = frames[f]->image_name;
     prediction.frames[f].timestamp_s = frames[f]->timestamp_s;

@@ -13,10 +13,14 @@ namespace vggt_slam {
 namespace fs = std::filesystem;
 
 namespace {
+// Unique among the tasks of a cluster on one shared file system: process ids
+// repeat across hosts, so the host name is part of it.
 fs::path TemporarySibling(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
+  char host[256] = "host";
+  ::gethostname(host, sizeof(host) - 1);
   fs::path temp = path;
-  temp += ".tmp." + std::to_string(::getpid()) + "." +
+  temp += ".tmp." + std::string(host) + "." + std::to_string(::getpid()) + "." +
           std::to_string(counter.fetch_add(1));
   return temp;
 }

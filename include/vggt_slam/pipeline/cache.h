@@ -4,16 +4,21 @@
 // closures) is done, so that a run can resume after a crash and give the
 // same result.
 //
-// One safetensors file per submap, submap_NNNNNN.safetensors, holding
+// Two safetensors files per submap. submap_NNNNNN.safetensors (the
+// prediction stage) holds
 //   frames.F.depth / frames.F.confidence   F16 (H, W)
 //   frames.F.cam_from_world                F64 (4, 4)
 //   frames.F.intrinsics                    F64 (3, 3)
 //   descriptors                            F32 (frames, dim), when retrieval
 //   semantic_embeddings                    F32 (new frames, dim), with
 //                                          --semantic_model_path
-//   loops.J.frames.F.*                     the accepted loop pairs, as above
-// and the rest (names, stamps, loop attempts, timings) as JSON in the
-// metadata entry "record".
+// and loops_NNNNNN.safetensors (the verification stage) holds
+//   pairs.J.frames.F.*                     the loop pairs to add, as above
+// with the rest (names, stamps, loop attempts, timings) as JSON in the
+// metadata entry "record" of each. The two are written by different stages
+// of a staged run (reconstruct.h), so no two tasks ever write one file; the
+// graph's verdict on a loop is not cached but recomputed when the submaps are
+// added to the graph, which is cheap and deterministic.
 //
 // Depth and confidence are stored as IEEE half floats: a relative rounding
 // error below 2^-11 (0.05 %), far below VGGT's depth error (a few percent),
@@ -62,9 +67,12 @@ struct LoopAttempt {
   double distance = 0.0;  // descriptor L2 distance
   double alpha = 0.0;     // match score
   bool accepted = false;  // alpha >= match_threshold and the back end took it
-  // "accepted", or why not (alpha below the threshold, back-end refusal).
+  // "accepted", or why not (alpha below the threshold, back-end refusal);
+  // "" in the cache for a pair that verification passed to the graph.
   std::string outcome;
-  int loop_submap_index = -1;  // the loop-closure submap, when accepted
+  // The loop-closure submap: its 2-frame prediction's index, set when
+  // verification passes the pair to the graph (-1 after a refusal).
+  int loop_submap_index = -1;
 };
 
 struct SubmapRecord {
@@ -74,17 +82,26 @@ struct SubmapRecord {
   // PE-Core embeddings of the submap's new keyframes (all frames but the
   // overlap frame; every frame of submap 0); 0 rows when off.
   DescriptorMatrix semantic_embeddings;
-  std::vector<LoopAttempt> loops;
-  // The 2-frame predictions of the accepted loops, in the order of `loops`.
-  std::vector<SubmapPrediction> loop_submaps;
   // Fallbacks taken on odd predictions (see docs/pipeline.md), one line each.
   std::vector<std::string> fallbacks;
   // Seconds spent computing this record in the run that wrote it.
   double preprocess_s = 0.0;
   double network_s = 0.0;
   double retrieval_s = 0.0;
-  double verification_s = 0.0;
   double semantic_s = 0.0;
+};
+
+// The verified loop candidates of one regular submap (METHOD.md §5), before
+// the graph has seen them.
+struct LoopRecord {
+  int submap_index = -1;
+  // Every candidate in retrieval order; those with an empty outcome go to
+  // the graph, in this order.
+  std::vector<LoopAttempt> attempts;
+  // The 2-frame predictions of those, finalised, in the order of `attempts`.
+  std::vector<SubmapPrediction> pairs;
+  std::vector<std::string> fallbacks;  // of the pairs' predictions
+  double verification_s = 0.0;
 };
 
 // cache_dir/submap_NNNNNN.safetensors
@@ -101,6 +118,17 @@ SubmapRecord ReadSubmapRecord(const std::filesystem::path& path);
 
 // Frame `frame` of the regular prediction of a cached submap, read alone.
 FramePrediction ReadCachedFrame(const std::filesystem::path& path, int frame);
+
+// The retrieval descriptors of a cached submap, read alone (0 rows when the
+// run has no retrieval).
+DescriptorMatrix ReadCachedDescriptors(const std::filesystem::path& path);
+
+// cache_dir/loops_NNNNNN.safetensors
+std::filesystem::path LoopCachePath(const std::filesystem::path& cache_dir,
+                                    int submap_index);
+void WriteLoopRecord(const std::filesystem::path& path,
+                     const LoopRecord& record);
+LoopRecord ReadLoopRecord(const std::filesystem::path& path);
 
 // --- The run manifest, OUT/cache/run.json ----------------------------------
 // It holds the fingerprint of the run that made the cache: every option that
@@ -132,7 +160,7 @@ void CheckRunManifest(const std::filesystem::path& cache_dir,
                       const nlohmann::json& fingerprint,
                       const std::filesystem::path& output);
 
-// The number of consecutive submap files from submap 0 on.
+// The number of consecutive submaps from submap 0 on with both files.
 int CountCachedSubmaps(const std::filesystem::path& cache_dir);
 
 }  // namespace vggt_slam

@@ -27,6 +27,7 @@
 #include "vggt_slam/pipeline/model_files.h"
 #include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/pipeline/sim_predictor.h"
+#include "vggt_slam/pipeline/stages.h"
 
 namespace vggt_slam {
 
@@ -83,6 +84,10 @@ struct ReconstructOptions {
   // Exports: --output_type, --export_mvs, --voxel_size, --overwrite.
   ExportOptions exports;
   // Continue from the cached submaps of an earlier run into output_path.
+  // Submaps decoded and keyframe-selected ahead of the network, on a thread
+  // of their own (--prefetch_submaps); 0: everything on one thread, one
+  // stage after another. The results do not depend on it.
+  int prefetch_submaps = 2;
   bool resume = false;
   // Which predictor runs the submaps.
   PredictorKind predictor = PredictorKind::kVggt;
@@ -118,6 +123,9 @@ struct StageTimings {
   double semantic_s = 0.0;            // keyframe embeddings (PE-Core)
   double cache_s = 0.0;               // writing and reading OUT/cache
   double export_s = 0.0;              // global reconstruction and exports
+  // The network side waiting for the reading side (--prefetch_submaps > 0;
+  // the reading side's own time is in image_reading and keyframe_selection).
+  double input_wait_s = 0.0;
   double total_s = 0.0;
 };
 
@@ -165,7 +173,19 @@ struct SemanticSummary {
   std::filesystem::path path;  // the embeddings file
 };
 
+// What one stage of a staged run did (stages.h).
+struct StageSummary {
+  ReconstructStage stage = ReconstructStage::kAll;
+  Shard shard;
+  int num_computed = 0;  // submaps this task computed (plan: planned)
+  int num_cached = 0;    // submaps found done in the cache (--resume)
+  // Set when another task holds the shard: who (the lock file's note); this
+  // task then did nothing.
+  std::string duplicate_of;
+};
+
 struct ReconstructResult {
+  StageSummary stage;
   std::string predictor;  // Describe() of the predictor
   std::string retrieval;  // of the descriptor extractor, or why it is off
   SemanticSummary semantic;
@@ -197,7 +217,10 @@ struct ReconstructResult {
 // file or option) for bad input.
 // With `recorded`, refuses (InputError) model files whose content differs
 // from the recorded ones.
+// `stage` picks one stage of a staged run (stages.h); the default runs them
+// all in this process.
 ReconstructResult Reconstruct(const ReconstructOptions& options,
+                              const StageOptions& stage = {},
                               const RecordedModels* recorded = nullptr);
 
 // The same with a given predictor and optional descriptor extractor (nullptr:
@@ -206,6 +229,7 @@ ReconstructResult RunReconstruction(const ReconstructOptions& options,
                                     SubmapPredictor& predictor,
                                     DescriptorExtractor* extractor,
                                     const std::string& retrieval_note,
-                                    const RunProvenance& provenance = {});
+                                    const RunProvenance& provenance = {},
+                                    const StageOptions& stage = {});
 
 }  // namespace vggt_slam

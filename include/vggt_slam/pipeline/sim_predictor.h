@@ -42,6 +42,11 @@ struct SimPredictorOptions {
   double descriptor_position_scale_m = 0.5;
   // Descriptor: weight of the optical axis (unit of its chord length).
   double descriptor_axis_scale = 1.0;
+  // Wall seconds every regular submap's pass takes: a stand-in for a GPU's
+  // network time (the paper: 1.248 s per 16-keyframe submap on a 3090), to
+  // measure what the rest of the pipeline costs beside it. Results do not
+  // depend on it.
+  double network_s = 0.0;
 
   bool Check(std::string* why) const;
 };

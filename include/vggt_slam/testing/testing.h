@@ -1,8 +1,11 @@
 // Test support shared by every test executable (library vggt_slam::testing).
 #pragma once
 
+#include <sys/types.h>
+
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include "vggt_slam/util/error.h"
 
@@ -36,6 +39,12 @@ struct CommandResult {
   std::string err;
 };
 CommandResult RunCommand(const std::string& command);
+
+// Starts arguments[0] (a path) with the rest as its arguments, stdout and
+// stderr into `output`, without waiting; returns its pid (-1 when fork
+// fails).
+pid_t Spawn(const std::vector<std::string>& arguments,
+            const std::filesystem::path& output = "/dev/null");
 
 // What the InputError thrown by `call` says; "" when it throws none.
 template <class Call>
