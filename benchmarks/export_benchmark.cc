@@ -2,7 +2,11 @@
 // 518 x 392 grid (synthetic: a camera sliding along a wall with a floor).
 // Baseline in the same run: writing the same number of bytes with a plain
 // ofstream, so that the export's cost can be read as a ratio to raw I/O.
-// Times are wall-clock (the export is I/O bound).
+// Times are wall-clock (the export is I/O bound) and include making each
+// keyframe's maps when the export asks for them (a few ms, as a long run
+// reads them from its cache). peak_rss_MiB is the process's peak so far:
+// run one benchmark per process to compare lengths
+// (benchmarks/export_memory_benchmark.sh).
 //
 //   build-*/benchmarks/export_benchmark [--keyframes=N]
 //   [--benchmark_filter=...]
@@ -16,6 +20,7 @@
 
 #include "vggt_slam/io/export.h"
 #include "vggt_slam/util/logging.h"
+#include "vggt_slam/util/process.h"
 
 namespace vggt_slam {
 namespace {
@@ -28,17 +33,22 @@ constexpr int kHeight = 392;
 
 // Camera i slides 2 cm to the right per keyframe, looking at a wall 3 m
 // away with a floor 1.4 m below; depth is cast exactly.
-ExportFrame SyntheticFrame(int index) {
-  ExportFrame frame;
-  frame.image_name = "images/" + std::to_string(100000 + index) + ".jpg";
-  frame.timestamp_s = 0.1 * index;
-  frame.original_width = 640;
-  frame.original_height = 480;
-  frame.world_from_cam.translation() = Eigen::Vector3d(0.02 * index, 0, 0);
-  frame.intrinsics << 400, 0, 259, 0, 400, 196, 0, 0, 1;
+ExportCamera SyntheticCamera(int index) {
+  ExportCamera camera;
+  camera.image_name = "images/" + std::to_string(100000 + index) + ".jpg";
+  camera.timestamp_s = 0.1 * index;
+  camera.original_width = 640;
+  camera.original_height = 480;
+  camera.world_from_cam.translation() = Eigen::Vector3d(0.02 * index, 0, 0);
+  camera.intrinsics << 400, 0, 259, 0, 400, 196, 0, 0, 1;
+  camera.confidence_threshold = 1.0f;
+  return camera;
+}
+
+ExportMaps SyntheticMaps(int index) {
+  ExportMaps frame;
   frame.depth.resize(kHeight, kWidth);
   frame.confidence.resize(kHeight, kWidth);
-  frame.confidence_threshold = 1.0f;
   frame.rgb.resize(static_cast<size_t>(kWidth) * kHeight * 3);
   for (int row = 0; row < kHeight; ++row) {
     const double ray_y = (row - 196.0) / 400.0;
@@ -67,10 +77,12 @@ ExportFrame SyntheticFrame(int index) {
 const ExportInput& Input() {
   static const ExportInput input = [] {
     ExportInput result;
-    result.frames.reserve(g_num_keyframes);
     for (int i = 0; i < g_num_keyframes; ++i) {
-      result.frames.push_back(SyntheticFrame(i));
+      result.cameras.push_back(SyntheticCamera(i));
     }
+    result.load_maps = [](size_t i) {
+      return SyntheticMaps(static_cast<int>(i));
+    };
     return result;
   }();
   return input;
@@ -106,7 +118,7 @@ void RunExport(benchmark::State& state,
     summary = Export(input, options, output);
   }
   const double mb = 1.0 / (1024.0 * 1024.0);
-  state.counters["keyframes"] = static_cast<double>(input.frames.size());
+  state.counters["keyframes"] = static_cast<double>(input.cameras.size());
   state.counters["sparse_points"] = static_cast<double>(summary.num_points3D);
   state.counters["mean_track"] = summary.mean_track_length;
   state.counters["dense_points"] =
@@ -117,6 +129,7 @@ void RunExport(benchmark::State& state,
   state.counters["total_MiB"] = FolderBytes(output) * mb;
   state.counters["written_MiB_per_s"] = benchmark::Counter(
       FolderBytes(output) * mb, benchmark::Counter::kIsIterationInvariantRate);
+  state.counters["peak_rss_MiB"] = static_cast<double>(PeakRssBytes()) * mb;
   fs::remove_all(output);
 }
 
@@ -146,9 +159,10 @@ void BM_ExportWithMvs(benchmark::State& state) {
 // point) written in 1 MiB blocks with a plain ofstream.
 void BM_RawWriteBaseline(benchmark::State& state) {
   size_t confident = 0;
-  for (const ExportFrame& frame : Input().frames) {
-    confident +=
-        (frame.confidence.array() > frame.confidence_threshold).count();
+  for (size_t i = 0; i < Input().cameras.size(); ++i) {
+    confident += (Input().load_maps(i).confidence.array() >
+                  Input().cameras[i].confidence_threshold)
+                     .count();
   }
   const uint64_t bytes = confident * 19;
   const fs::path dir = ScratchDir("raw");

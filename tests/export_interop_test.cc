@@ -91,18 +91,26 @@ cv::Mat GroundTruthDepth(int index) {
 // What the network would predict for 7-Scenes frame `index`: the image
 // resized to the grid (crop mode does not crop a 4:3 image), intrinsics and
 // depth in grid pixels with VGGT's convention (pixel centres at integers).
-ExportFrame SevenScenesFrame(int index) {
+ExportCamera SevenScenesCamera(int index) {
   const double sx = static_cast<double>(kGridWidth) / kOriginalWidth;
   const double sy = static_cast<double>(kGridHeight) / kOriginalHeight;
-  ExportFrame frame;
-  frame.image_name = FrameName(index, "color.jpg");
-  frame.timestamp_s = index;
-  frame.original_width = kOriginalWidth;
-  frame.original_height = kOriginalHeight;
-  frame.world_from_cam = GroundTruthPose(index);
+  ExportCamera camera;
+  camera.image_name = FrameName(index, "color.jpg");
+  camera.timestamp_s = index;
+  camera.original_width = kOriginalWidth;
+  camera.original_height = kOriginalHeight;
+  camera.world_from_cam = GroundTruthPose(index);
   // u_grid + 0.5 = sx * (u_original + 0.5): the resize maps pixel corners.
-  frame.intrinsics << kFocal * sx, 0, sx * (kCx + 0.5) - 0.5, 0, kFocal * sy,
+  camera.intrinsics << kFocal * sx, 0, sx * (kCx + 0.5) - 0.5, 0, kFocal * sy,
       sy * (kCy + 0.5) - 0.5, 0, 0, 1;
+  camera.confidence_threshold = 1.0f;
+  return camera;
+}
+
+ExportMaps SevenScenesMaps(int index) {
+  const double sx = static_cast<double>(kGridWidth) / kOriginalWidth;
+  const double sy = static_cast<double>(kGridHeight) / kOriginalHeight;
+  ExportMaps frame;
   const cv::Mat depth = GroundTruthDepth(index);
   frame.depth = ImageF::Zero(kGridHeight, kGridWidth);
   // Bilinear resampling where all four samples are valid and lie on one
@@ -132,8 +140,8 @@ ExportFrame SevenScenesFrame(int index) {
     }
   }
   frame.confidence = (frame.depth.array() > 0).cast<float>() * 2.0f;
-  frame.confidence_threshold = 1.0f;
-  const cv::Mat bgr = cv::imread((DataDir() / frame.image_name).string());
+  const cv::Mat bgr =
+      cv::imread((DataDir() / FrameName(index, "color.jpg")).string());
   cv::Mat resized;
   cv::resize(
       bgr, resized, cv::Size(kGridWidth, kGridHeight), 0, 0, cv::INTER_AREA);
@@ -155,11 +163,19 @@ constexpr int kFirstFrame = 0;
 constexpr int kFrameStep = 8;
 constexpr int kNumFrames = 30;
 
+int SevenScenesIndex(size_t keyframe) {
+  return kFirstFrame + kFrameStep * static_cast<int>(keyframe);
+}
+
+// The maps are made when the export asks for them, as a long run reads them.
 ExportInput SevenScenesInput(int num_frames = kNumFrames) {
   ExportInput input;
   for (int i = 0; i < num_frames; ++i) {
-    input.frames.push_back(SevenScenesFrame(kFirstFrame + kFrameStep * i));
+    input.cameras.push_back(SevenScenesCamera(SevenScenesIndex(i)));
   }
+  input.load_maps = [](size_t i) {
+    return SevenScenesMaps(SevenScenesIndex(i));
+  };
   return input;
 }
 
@@ -516,13 +532,15 @@ TEST(DensePlyInterop, Open3dReadsOurPointsAndColours) {
   Export(input, ExportOptions(), dir / "out");
   std::vector<Eigen::Vector3d> expected_xyz;
   std::vector<std::array<uint8_t, 3>> expected_rgb;
-  for (const ExportFrame& frame : input.frames) {
-    const Eigen::Matrix3d k_inv = frame.intrinsics.inverse();
+  for (size_t i = 0; i < input.cameras.size(); ++i) {
+    const ExportCamera& camera = input.cameras[i];
+    const ExportMaps frame = input.load_maps(i);
+    const Eigen::Matrix3d k_inv = camera.intrinsics.inverse();
     for (int row = 0; row < frame.height(); ++row) {
       for (int col = 0; col < frame.width(); ++col) {
-        if (!(frame.confidence(row, col) > frame.confidence_threshold))
+        if (!(frame.confidence(row, col) > camera.confidence_threshold))
           continue;
-        expected_xyz.push_back(frame.world_from_cam *
+        expected_xyz.push_back(camera.world_from_cam *
                                (static_cast<double>(frame.depth(row, col)) *
                                 (k_inv * Eigen::Vector3d(col, row, 1))));
         const size_t index =

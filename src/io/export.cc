@@ -4,8 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
+#include <fstream>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <optional>
 #include <ostream>
 #include <sstream>
 #include <system_error>
@@ -28,56 +32,25 @@ constexpr uint8_t kGrey = 128;
 
 std::string FrameLabel(const ExportInput& input, size_t index) {
   return "frame " + std::to_string(index) + " (" +
-         input.frames[index].image_name + ")";
+         input.cameras[index].image_name + ")";
 }
 
-// A keyframe with the quantities every output needs, computed once.
-struct PreparedFrame {
-  const ExportFrame* frame = nullptr;
+// What every output needs of a keyframe's camera, computed once and kept for
+// every keyframe; the grid size and its mapping are set when the keyframe's
+// maps are read.
+struct FrameGeometry {
+  const ExportCamera* camera = nullptr;
   Eigen::Matrix3d intrinsics;
   Eigen::Matrix3d intrinsics_inv;
   Eigen::Matrix3d cam_from_world_rotation;
   Eigen::Vector3d cam_from_world_translation;
+  int width = 0;  // of the grid
+  int height = 0;
   NetworkGridMapping mapping;
 
-  int width() const { return frame->width(); }
-  int height() const { return frame->height(); }
-  bool Confident(int row, int col) const {
-    return frame->depth(row, col) > 0 &&
-           frame->confidence(row, col) > frame->confidence_threshold;
-  }
   Eigen::Vector3d WorldPoint(double u, double v, double depth) const {
-    return frame->world_from_cam *
+    return camera->world_from_cam *
            (depth * (intrinsics_inv * Eigen::Vector3d(u, v, 1.0)));
-  }
-  // Depth at a sub-pixel position: bilinear over the four surrounding
-  // pixels when all are confident and within `tolerance` of `nearest`,
-  // else `nearest` (the depth of the closest pixel).
-  double DepthAt(const Eigen::Vector2d& uv,
-                 double nearest,
-                 double tolerance) const {
-    const int col = static_cast<int>(std::floor(uv.x()));
-    const int row = static_cast<int>(std::floor(uv.y()));
-    if (col < 0 || row < 0 || col + 1 >= width() || row + 1 >= height()) {
-      return nearest;
-    }
-    const double fx = uv.x() - col;
-    const double fy = uv.y() - row;
-    double sum = 0.0;
-    for (int dr = 0; dr < 2; ++dr) {
-      for (int dc = 0; dc < 2; ++dc) {
-        if (!Confident(row + dr, col + dc)) return nearest;
-        const double d = frame->depth(row + dr, col + dc);
-        if (std::abs(d - nearest) > tolerance * nearest) return nearest;
-        sum += (dr ? fy : 1 - fy) * (dc ? fx : 1 - fx) * d;
-      }
-    }
-    return sum;
-  }
-  std::array<uint8_t, 3> Colour(int row, int col) const {
-    if (frame->rgb.empty()) return {kGrey, kGrey, kGrey};
-    const size_t index = (static_cast<size_t>(row) * width() + col) * 3;
-    return {frame->rgb[index], frame->rgb[index + 1], frame->rgb[index + 2]};
   }
   // Grid pixel of a world point; false behind the camera.
   bool Project(const Eigen::Vector3d& world,
@@ -93,20 +66,15 @@ struct PreparedFrame {
   }
 };
 
-std::vector<PreparedFrame> PrepareFrames(const ExportInput& input,
-                                         const ExportOptions& options) {
-  std::vector<PreparedFrame> frames(input.frames.size());
+std::vector<FrameGeometry> PrepareGeometry(const ExportInput& input,
+                                           const ExportOptions& options) {
+  std::vector<FrameGeometry> frames(input.cameras.size());
   for (size_t i = 0; i < frames.size(); ++i) {
-    const ExportFrame& frame = input.frames[i];
-    PreparedFrame& prepared = frames[i];
-    prepared.frame = &frame;
-    prepared.intrinsics = frame.intrinsics / frame.intrinsics(2, 2);
-    prepared.mapping = ComputeNetworkGridMapping(frame.original_width,
-                                                 frame.original_height,
-                                                 frame.width(),
-                                                 frame.height(),
-                                                 FrameLabel(input, i));
-    const Rigid3d cam_from_world = frame.world_from_cam.inverse();
+    const ExportCamera& camera = input.cameras[i];
+    FrameGeometry& prepared = frames[i];
+    prepared.camera = &camera;
+    prepared.intrinsics = camera.intrinsics / camera.intrinsics(2, 2);
+    const Rigid3d cam_from_world = camera.world_from_cam.inverse();
     prepared.cam_from_world_rotation = cam_from_world.linear();
     prepared.cam_from_world_translation = cam_from_world.translation();
   }
@@ -114,7 +82,7 @@ std::vector<PreparedFrame> PrepareFrames(const ExportInput& input,
     // One camera for all: every output uses the same shared K so that they
     // stay consistent with the single COLMAP camera.
     std::vector<double> params[4];
-    for (const PreparedFrame& frame : frames) {
+    for (const FrameGeometry& frame : frames) {
       params[0].push_back(frame.intrinsics(0, 0));
       params[1].push_back(frame.intrinsics(1, 1));
       params[2].push_back(frame.intrinsics(0, 2));
@@ -125,10 +93,10 @@ std::vector<PreparedFrame> PrepareFrames(const ExportInput& input,
     shared(1, 1) = Median(params[1]);
     shared(0, 2) = Median(params[2]);
     shared(1, 2) = Median(params[3]);
-    for (PreparedFrame& frame : frames) frame.intrinsics = shared;
+    for (FrameGeometry& frame : frames) frame.intrinsics = shared;
   }
   double max_relative_skew = 0.0;
-  for (PreparedFrame& frame : frames) {
+  for (FrameGeometry& frame : frames) {
     frame.intrinsics_inv = frame.intrinsics.inverse();
     max_relative_skew =
         std::max(max_relative_skew,
@@ -141,20 +109,6 @@ std::vector<PreparedFrame> PrepareFrames(const ExportInput& input,
   }
   return frames;
 }
-
-// ------------------------------------------------------------- tracks --
-
-struct Observation {
-  int frame = 0;
-  Eigen::Vector2d uv;  // grid pixel, centres at integers
-};
-
-struct Track {
-  std::vector<Observation> observations;  // sorted by frame
-  Eigen::Vector3d xyz = Eigen::Vector3d::Zero();
-  std::array<uint8_t, 3> rgb{kGrey, kGrey, kGrey};
-  double error_px = 0.0;  // original-image pixels
-};
 
 class CoverageGrid {
  public:
@@ -178,107 +132,326 @@ class CoverageGrid {
   std::vector<char> covered_;
 };
 
-std::vector<Track> LinkTracks(const std::vector<PreparedFrame>& frames,
-                              const ExportOptions& options) {
-  const int step = options.track_grid_step_px;
-  const int num_frames = static_cast<int>(frames.size());
-  std::vector<CoverageGrid> coverage;
-  coverage.reserve(frames.size());
-  for (const PreparedFrame& frame : frames) {
-    coverage.emplace_back(frame.width(), frame.height(), step);
+// A keyframe whose maps are in memory: one of the window of the pass.
+struct LoadedFrame {
+  const FrameGeometry* geometry = nullptr;
+  ExportMaps maps;
+  // Sparse seed cells already observed by a track.
+  CoverageGrid coverage;
+
+  int width() const { return geometry->width; }
+  int height() const { return geometry->height; }
+  bool Confident(int row, int col) const {
+    return maps.depth(row, col) > 0 &&
+           maps.confidence(row, col) > geometry->camera->confidence_threshold;
   }
-  std::vector<Track> tracks;
-  for (int i = 0; i < num_frames; ++i) {
-    const PreparedFrame& seed_frame = frames[i];
-    const int first = std::max(0, i - options.track_window_keyframes);
-    const int last =
-        std::min(num_frames - 1, i + options.track_window_keyframes);
-    for (int cell_row = 0; cell_row < coverage[i].rows(); ++cell_row) {
-      for (int cell_col = 0; cell_col < coverage[i].columns(); ++cell_col) {
-        if (coverage[i].Covered(cell_row, cell_col)) continue;
-        const int row =
-            std::min(cell_row * step + step / 2, seed_frame.height() - 1);
-        const int col =
-            std::min(cell_col * step + step / 2, seed_frame.width() - 1);
-        if (!seed_frame.Confident(row, col)) continue;
-        coverage[i].CoverPixel(row, col);
-        const Eigen::Vector3d seed =
-            seed_frame.WorldPoint(col, row, seed_frame.frame->depth(row, col));
-        Track track;
-        track.observations.push_back({i, Eigen::Vector2d(col, row)});
-        Eigen::Vector3d sum = seed;
-        for (int j = first; j <= last; ++j) {
-          if (j == i) continue;
-          const PreparedFrame& other = frames[j];
-          Eigen::Vector2d uv;
-          double depth = 0.0;
-          if (!other.Project(seed, &uv, &depth)) continue;
-          const long other_col = std::lround(uv.x());
-          const long other_row = std::lround(uv.y());
-          if (other_col < 0 || other_row < 0 || other_col >= other.width() ||
-              other_row >= other.height()) {
-            continue;
-          }
-          const int r = static_cast<int>(other_row);
-          const int c = static_cast<int>(other_col);
-          if (!other.Confident(r, c)) continue;
-          const double other_depth = other.frame->depth(r, c);
-          if (std::abs(other_depth - depth) >
-              options.track_depth_tolerance * depth) {
-            continue;
-          }
-          track.observations.push_back({j, uv});
-          coverage[j].CoverPixel(r, c);
-          sum += other.WorldPoint(
-              uv.x(),
-              uv.y(),
-              other.DepthAt(uv, other_depth, options.track_depth_tolerance));
-        }
-        if (track.observations.size() < 2) continue;
-        std::sort(track.observations.begin(),
-                  track.observations.end(),
-                  [](const Observation& a, const Observation& b) {
-                    return a.frame < b.frame;
-                  });
-        track.xyz = sum / static_cast<double>(track.observations.size());
-        track.rgb = seed_frame.Colour(row, col);
-        double error_sum = 0.0;
-        for (const Observation& observation : track.observations) {
-          const PreparedFrame& frame = frames[observation.frame];
-          Eigen::Vector2d uv;
-          double depth = 0.0;
-          if (!frame.Project(track.xyz, &uv, &depth)) {
-            error_sum = std::numeric_limits<double>::infinity();
-            break;
-          }
-          error_sum += (frame.mapping.GridToOriginal(uv) -
-                        frame.mapping.GridToOriginal(observation.uv))
-                           .norm();
-        }
-        // The averaged point can in principle fall behind a camera; such a
-        // track is not a valid COLMAP point.
-        if (!std::isfinite(error_sum)) continue;
-        track.error_px =
-            error_sum / static_cast<double>(track.observations.size());
-        tracks.push_back(std::move(track));
+  // Depth at a sub-pixel position: bilinear over the four surrounding
+  // pixels when all are confident and within `tolerance` of `nearest`,
+  // else `nearest` (the depth of the closest pixel).
+  double DepthAt(const Eigen::Vector2d& uv,
+                 double nearest,
+                 double tolerance) const {
+    const int col = static_cast<int>(std::floor(uv.x()));
+    const int row = static_cast<int>(std::floor(uv.y()));
+    if (col < 0 || row < 0 || col + 1 >= width() || row + 1 >= height()) {
+      return nearest;
+    }
+    const double fx = uv.x() - col;
+    const double fy = uv.y() - row;
+    double sum = 0.0;
+    for (int dr = 0; dr < 2; ++dr) {
+      for (int dc = 0; dc < 2; ++dc) {
+        if (!Confident(row + dr, col + dc)) return nearest;
+        const double d = maps.depth(row + dr, col + dc);
+        if (std::abs(d - nearest) > tolerance * nearest) return nearest;
+        sum += (dr ? fy : 1 - fy) * (dc ? fx : 1 - fx) * d;
+      }
+    }
+    return sum;
+  }
+  std::array<uint8_t, 3> Colour(int row, int col) const {
+    if (maps.rgb.empty()) return {kGrey, kGrey, kGrey};
+    const size_t index = (static_cast<size_t>(row) * width() + col) * 3;
+    return {maps.rgb[index], maps.rgb[index + 1], maps.rgb[index + 2]};
+  }
+};
+
+// The mapping of keyframe `index`'s grid onto its image. Throws InputError
+// naming the frame for maps the export cannot use (export.h,
+// ValidateExportInput).
+NetworkGridMapping ValidatedGridMapping(const ExportInput& input,
+                                        const ExportOptions& options,
+                                        size_t index,
+                                        const ExportMaps& maps,
+                                        const FrameGeometry& first) {
+  const ExportCamera& camera = input.cameras[index];
+  const std::string label = FrameLabel(input, index);
+  if (maps.depth.size() == 0 || maps.confidence.rows() != maps.depth.rows() ||
+      maps.confidence.cols() != maps.depth.cols()) {
+    VGGT_SLAM_THROW_INPUT(label << ": depth " << maps.depth.cols() << "x"
+                                << maps.depth.rows() << " and confidence "
+                                << maps.confidence.cols() << "x"
+                                << maps.confidence.rows()
+                                << " must be non-empty and of one size");
+  }
+  for (int row = 0; row < maps.height(); ++row) {
+    for (int col = 0; col < maps.width(); ++col) {
+      if (!std::isfinite(maps.depth(row, col)) ||
+          !std::isfinite(maps.confidence(row, col))) {
+        VGGT_SLAM_THROW_INPUT(label << ": depth or confidence at pixel (" << col
+                                    << ", " << row << ") is not finite");
       }
     }
   }
-  return tracks;
+  const size_t pixels = static_cast<size_t>(maps.width()) * maps.height();
+  if (!maps.rgb.empty() && maps.rgb.size() != pixels * 3) {
+    VGGT_SLAM_THROW_INPUT(label << ": " << maps.rgb.size()
+                                << " colour bytes for a " << maps.width() << "x"
+                                << maps.height()
+                                << " grid (expected width*height*3)");
+  }
+  if (options.export_mvs && maps.rgb.empty()) {
+    VGGT_SLAM_THROW_INPUT(label << ": --export_mvs needs the keyframe's "
+                                   "colours for the workspace images");
+  }
+  const NetworkGridMapping mapping =
+      ComputeNetworkGridMapping(camera.original_width,
+                                camera.original_height,
+                                maps.width(),
+                                maps.height(),
+                                label);
+  // Frame 0 is read first, so its grid size is known here.
+  if (options.single_camera && index > 0 &&
+      (camera.original_width != first.camera->original_width ||
+       camera.original_height != first.camera->original_height ||
+       maps.width() != first.width || maps.height() != first.height)) {
+    VGGT_SLAM_THROW_INPUT(label << ": --single_camera 1 needs every image "
+                                   "at one size, but this one differs from "
+                                << FrameLabel(input, 0));
+  }
+  return mapping;
 }
 
-// Keeps exactly `limit` tracks spread uniformly over the list.
-void Subsample(size_t limit, std::vector<Track>* tracks) {
-  const size_t count = tracks->size();
-  if (count <= limit) return;
-  std::vector<Track> kept;
-  kept.reserve(limit);
-  for (size_t k = 0; k < count; ++k) {
-    if ((k + 1) * limit / count > k * limit / count) {
-      kept.push_back(std::move((*tracks)[k]));
+// ------------------------------------------------------------- tracks --
+
+struct Observation {
+  int frame = 0;
+  Eigen::Vector2d uv;  // grid pixel, centres at integers
+};
+
+struct Track {
+  std::vector<Observation> observations;  // sorted by frame
+  Eigen::Vector3d xyz = Eigen::Vector3d::Zero();
+  std::array<uint8_t, 3> rgb{kGrey, kGrey, kGrey};
+  double error_px = 0.0;  // original-image pixels
+};
+
+// An unnamed temporary file in `folder`: its name is removed as soon as it
+// is open, so that nothing is left behind even by a killed process; the
+// stream keeps the data until it is destroyed.
+class ScratchFile {
+ public:
+  explicit ScratchFile(const fs::path& folder) {
+    static int counter = 0;
+    const fs::path path =
+        folder / (".export.tmp." + std::to_string(::getpid()) + "." +
+                  std::to_string(counter++));
+    stream_.open(
+        path,
+        std::ios::in | std::ios::out | std::ios::trunc | std::ios::binary);
+    if (!stream_) {
+      VGGT_SLAM_THROW_INPUT("cannot create a temporary file in "
+                            << folder.string()
+                            << ": the folder does not exist or is not "
+                               "writable");
+    }
+    std::error_code error;
+    fs::remove(path, error);
+    folder_ = folder;
+  }
+
+  std::iostream& stream() { return stream_; }
+  // Ends writing and goes back to the start for reading.
+  void Rewind() {
+    stream_.flush();
+    if (!stream_) {
+      VGGT_SLAM_THROW_INPUT("writing a temporary file in "
+                            << folder_.string() << " failed (disk full?)");
+    }
+    stream_.seekg(0);
+  }
+
+ private:
+  std::fstream stream_;
+  fs::path folder_;
+};
+
+template <typename T>
+void Put(const T& value, std::ostream& out) {
+  out.write(reinterpret_cast<const char*>(&value), sizeof(T));
+}
+template <typename T>
+void Get(std::istream& in, T* value) {
+  in.read(reinterpret_cast<char*>(value), sizeof(T));
+}
+
+// Tracks leave memory as they are linked: a long run links far more than the
+// max_sparse_points the model keeps, and which ones are kept depends on how
+// many there are in all.
+void WriteTrack(const Track& track, std::ostream& out) {
+  Put(static_cast<uint32_t>(track.observations.size()), out);
+  for (const Observation& observation : track.observations) {
+    Put(static_cast<int32_t>(observation.frame), out);
+    Put(observation.uv.x(), out);
+    Put(observation.uv.y(), out);
+  }
+  for (int axis = 0; axis < 3; ++axis) Put(track.xyz[axis], out);
+  out.write(reinterpret_cast<const char*>(track.rgb.data()), 3);
+  Put(track.error_px, out);
+}
+
+Track ReadTrack(std::istream& in) {
+  Track track;
+  uint32_t size = 0;
+  Get(in, &size);
+  track.observations.resize(size);
+  for (Observation& observation : track.observations) {
+    int32_t frame = 0;
+    Get(in, &frame);
+    observation.frame = frame;
+    Get(in, &observation.uv.x());
+    Get(in, &observation.uv.y());
+  }
+  for (int axis = 0; axis < 3; ++axis) Get(in, &track.xyz[axis]);
+  in.read(reinterpret_cast<char*>(track.rgb.data()), 3);
+  Get(in, &track.error_px);
+  VGGT_SLAM_CHECK(in.good(), "the export's temporary track file is short");
+  return track;
+}
+
+// The keyframes whose maps are in memory: [first(), first() + size()).
+class FrameWindow {
+ public:
+  int first() const { return first_; }
+  int end() const { return first_ + static_cast<int>(frames_.size()); }
+  const LoadedFrame& at(int index) const { return frames_[index - first_]; }
+  LoadedFrame& at(int index) { return frames_[index - first_]; }
+  void Push(LoadedFrame frame) { frames_.push_back(std::move(frame)); }
+  // Releases the keyframes before `index`.
+  void DropBefore(int index) {
+    while (first_ < index && !frames_.empty()) {
+      frames_.pop_front();
+      ++first_;
     }
   }
-  *tracks = std::move(kept);
+
+ private:
+  std::deque<LoadedFrame> frames_;
+  int first_ = 0;
+};
+
+// The tracks seeded in keyframe `i` (every keyframe within the window must be
+// loaded), appended to `out`; returns how many. The order is that of one
+// loop over every keyframe: by seed keyframe, seed cell, then keyframe.
+size_t LinkSeeds(int i,
+                 int num_frames,
+                 FrameWindow* window,
+                 const ExportOptions& options,
+                 std::ostream& out) {
+  const int step = options.track_grid_step_px;
+  const LoadedFrame& seed_frame = window->at(i);
+  CoverageGrid& coverage = window->at(i).coverage;
+  const int first = std::max(0, i - options.track_window_keyframes);
+  const int last = std::min(num_frames - 1, i + options.track_window_keyframes);
+  size_t count = 0;
+  for (int cell_row = 0; cell_row < coverage.rows(); ++cell_row) {
+    for (int cell_col = 0; cell_col < coverage.columns(); ++cell_col) {
+      if (coverage.Covered(cell_row, cell_col)) continue;
+      const int row =
+          std::min(cell_row * step + step / 2, seed_frame.height() - 1);
+      const int col =
+          std::min(cell_col * step + step / 2, seed_frame.width() - 1);
+      if (!seed_frame.Confident(row, col)) continue;
+      coverage.CoverPixel(row, col);
+      const Eigen::Vector3d seed = seed_frame.geometry->WorldPoint(
+          col, row, seed_frame.maps.depth(row, col));
+      Track track;
+      track.observations.push_back({i, Eigen::Vector2d(col, row)});
+      Eigen::Vector3d sum = seed;
+      for (int j = first; j <= last; ++j) {
+        if (j == i) continue;
+        LoadedFrame& other = window->at(j);
+        Eigen::Vector2d uv;
+        double depth = 0.0;
+        if (!other.geometry->Project(seed, &uv, &depth)) continue;
+        const long other_col = std::lround(uv.x());
+        const long other_row = std::lround(uv.y());
+        if (other_col < 0 || other_row < 0 || other_col >= other.width() ||
+            other_row >= other.height()) {
+          continue;
+        }
+        const int r = static_cast<int>(other_row);
+        const int c = static_cast<int>(other_col);
+        if (!other.Confident(r, c)) continue;
+        const double other_depth = other.maps.depth(r, c);
+        if (std::abs(other_depth - depth) >
+            options.track_depth_tolerance * depth) {
+          continue;
+        }
+        track.observations.push_back({j, uv});
+        other.coverage.CoverPixel(r, c);
+        sum += other.geometry->WorldPoint(
+            uv.x(),
+            uv.y(),
+            other.DepthAt(uv, other_depth, options.track_depth_tolerance));
+      }
+      if (track.observations.size() < 2) continue;
+      std::sort(track.observations.begin(),
+                track.observations.end(),
+                [](const Observation& a, const Observation& b) {
+                  return a.frame < b.frame;
+                });
+      track.xyz = sum / static_cast<double>(track.observations.size());
+      track.rgb = seed_frame.Colour(row, col);
+      double error_sum = 0.0;
+      for (const Observation& observation : track.observations) {
+        const FrameGeometry& frame = *window->at(observation.frame).geometry;
+        Eigen::Vector2d uv;
+        double depth = 0.0;
+        if (!frame.Project(track.xyz, &uv, &depth)) {
+          error_sum = std::numeric_limits<double>::infinity();
+          break;
+        }
+        error_sum += (frame.mapping.GridToOriginal(uv) -
+                      frame.mapping.GridToOriginal(observation.uv))
+                         .norm();
+      }
+      // The averaged point can in principle fall behind a camera; such a
+      // track is not a valid COLMAP point.
+      if (!std::isfinite(error_sum)) continue;
+      track.error_px =
+          error_sum / static_cast<double>(track.observations.size());
+      WriteTrack(track, out);
+      ++count;
+    }
+  }
+  return count;
+}
+
+// Exactly `limit` of the `count` tracks in `in`, spread uniformly over them
+// (all when there are no more).
+std::vector<Track> ReadKeptTracks(std::istream& in,
+                                  size_t count,
+                                  size_t limit) {
+  std::vector<Track> kept;
+  kept.reserve(std::min(count, limit));
+  for (size_t k = 0; k < count; ++k) {
+    Track track = ReadTrack(in);
+    if (count <= limit || (k + 1) * limit / count > k * limit / count) {
+      kept.push_back(std::move(track));
+    }
+  }
+  return kept;
 }
 
 // ---------------------------------------------------------- folders --
@@ -338,13 +511,13 @@ void RemoveStale(const fs::path& path) {
 // ------------------------------------------------------------ models --
 
 ColmapModel MakeModel(const ExportInput& input,
-                      const std::vector<PreparedFrame>& frames,
+                      const std::vector<FrameGeometry>& frames,
                       const std::vector<Track>& tracks,
                       const ExportOptions& options,
                       bool grid_resolution) {
   ColmapModel model;
   for (size_t i = 0; i < frames.size(); ++i) {
-    const PreparedFrame& frame = frames[i];
+    const FrameGeometry& frame = frames[i];
     const uint32_t camera_id =
         options.single_camera ? 1u : static_cast<uint32_t>(i + 1);
     if (model.cameras.count(camera_id) == 0) {
@@ -352,15 +525,15 @@ ColmapModel MakeModel(const ExportInput& input,
       camera.camera_id = camera_id;
       camera.model = ColmapCameraModel::kPinhole;
       if (grid_resolution) {
-        camera.width = static_cast<uint64_t>(frame.width());
-        camera.height = static_cast<uint64_t>(frame.height());
+        camera.width = static_cast<uint64_t>(frame.width);
+        camera.height = static_cast<uint64_t>(frame.height);
         camera.params = {frame.intrinsics(0, 0),
                          frame.intrinsics(1, 1),
                          frame.intrinsics(0, 2),
                          frame.intrinsics(1, 2)};
       } else {
-        camera.width = static_cast<uint64_t>(frame.frame->original_width);
-        camera.height = static_cast<uint64_t>(frame.frame->original_height);
+        camera.width = static_cast<uint64_t>(frame.camera->original_width);
+        camera.height = static_cast<uint64_t>(frame.camera->original_height);
         const std::array<double, 4> pinhole =
             PinholeAtOriginalResolution(frame.mapping, frame.intrinsics);
         camera.params.assign(pinhole.begin(), pinhole.end());
@@ -370,8 +543,8 @@ ColmapModel MakeModel(const ExportInput& input,
     ColmapImage image;
     image.image_id = static_cast<uint32_t>(i + 1);
     image.camera_id = camera_id;
-    image.name = input.frames[i].image_name;
-    image.SetCamFromWorld(input.frames[i].world_from_cam.inverse());
+    image.name = input.cameras[i].image_name;
+    image.SetCamFromWorld(input.cameras[i].world_from_cam.inverse());
     model.images.emplace(image.image_id, std::move(image));
   }
   for (size_t k = 0; k < tracks.size(); ++k) {
@@ -458,65 +631,79 @@ class VoxelGrid {
 };
 
 template <typename Visit>
-void ForEachDensePoint(const PreparedFrame& frame, const Visit& visit) {
+void ForEachDensePoint(const LoadedFrame& frame, const Visit& visit) {
   for (int row = 0; row < frame.height(); ++row) {
     for (int col = 0; col < frame.width(); ++col) {
       if (!frame.Confident(row, col)) continue;
-      visit(frame.WorldPoint(col, row, frame.frame->depth(row, col)),
+      visit(frame.geometry->WorldPoint(col, row, frame.maps.depth(row, col)),
             frame.Colour(row, col),
-            frame.frame->confidence(row, col));
+            frame.maps.confidence(row, col));
     }
   }
 }
 
-size_t WriteDensePly(const std::vector<PreparedFrame>& frames,
-                     const ExportOptions& options,
-                     const fs::path& path) {
-  if (options.voxel_size > 0) {
-    VoxelGrid grid(options.voxel_size);
-    for (const PreparedFrame& frame : frames) {
+// The dense PLY, fed keyframe by keyframe. With voxel_size > 0 the voxel
+// grid accumulates (its size is bounded by the scene, not by the number of
+// keyframes); otherwise the records go to a scratch file until their count,
+// which the header needs first, is known.
+class DensePlyWriter {
+ public:
+  DensePlyWriter(const ExportOptions& options, const fs::path& scratch_folder) {
+    if (options.voxel_size > 0) {
+      grid_.emplace(options.voxel_size);
+    } else {
+      body_.emplace(scratch_folder);
+    }
+  }
+
+  void Add(const LoadedFrame& frame) {
+    if (grid_) {
       ForEachDensePoint(
           frame,
           [&](const Eigen::Vector3d& xyz,
               const std::array<uint8_t, 3>& rgb,
-              float confidence) { grid.Add(xyz, rgb, confidence); });
+              float confidence) { grid_->Add(xyz, rgb, confidence); });
+      return;
     }
-    const std::vector<ColoredPoint> points = grid.Points();
-    WritePointCloudPly(path, points);
-    return points.size();
+    buffer_.clear();
+    ForEachDensePoint(frame,
+                      [&](const Eigen::Vector3d& xyz,
+                          const std::array<uint8_t, 3>& rgb,
+                          float confidence) {
+                        AppendPointCloudPlyRecord(
+                            {xyz.cast<float>(), rgb, confidence}, &buffer_);
+                        ++count_;
+                      });
+    body_->stream().write(buffer_.data(),
+                          static_cast<std::streamsize>(buffer_.size()));
   }
-  // Streamed frame by frame: a long run has far more points than fit in
-  // memory comfortably.
-  size_t count = 0;
-  for (const PreparedFrame& frame : frames) {
-    for (int row = 0; row < frame.height(); ++row) {
-      for (int col = 0; col < frame.width(); ++col) {
-        count += frame.Confident(row, col);
-      }
+
+  // Writes the PLY through WriteFileAtomically; returns its vertex count.
+  size_t Write(const fs::path& path) {
+    if (grid_) {
+      const std::vector<ColoredPoint> points = grid_->Points();
+      WritePointCloudPly(path, points);
+      return points.size();
     }
+    body_->Rewind();
+    WriteFileAtomically(
+        path,
+        [&](std::ostream& out) {
+          const std::string header = PointCloudPlyHeader(count_);
+          out.write(header.data(), static_cast<std::streamsize>(header.size()));
+          // Copying nothing would set the stream's failbit.
+          if (count_ > 0) out << body_->stream().rdbuf();
+        },
+        true);
+    return count_;
   }
-  WriteFileAtomically(
-      path,
-      [&](std::ostream& out) {
-        const std::string header = PointCloudPlyHeader(count);
-        out.write(header.data(), static_cast<std::streamsize>(header.size()));
-        std::string buffer;
-        for (const PreparedFrame& frame : frames) {
-          buffer.clear();
-          ForEachDensePoint(frame,
-                            [&](const Eigen::Vector3d& xyz,
-                                const std::array<uint8_t, 3>& rgb,
-                                float confidence) {
-                              AppendPointCloudPlyRecord(
-                                  {xyz.cast<float>(), rgb, confidence},
-                                  &buffer);
-                            });
-          out.write(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-        }
-      },
-      true);
-  return count;
-}
+
+ private:
+  std::optional<VoxelGrid> grid_;
+  std::optional<ScratchFile> body_;
+  std::string buffer_;
+  size_t count_ = 0;
+};
 
 // ---------------------------------------------------------------- mvs --
 
@@ -529,14 +716,14 @@ void CreateParentFolders(const fs::path& path) {
   }
 }
 
-void WriteGridImage(const PreparedFrame& frame,
+void WriteGridImage(const LoadedFrame& frame,
                     const std::string& name,
                     const fs::path& path) {
   // OpenCV wraps without copying; the buffer is only read.
   const cv::Mat rgb(frame.height(),
                     frame.width(),
                     CV_8UC3,
-                    const_cast<uint8_t*>(frame.frame->rgb.data()));
+                    const_cast<uint8_t*>(frame.maps.rgb.data()));
   cv::Mat bgr(frame.height(), frame.width(), CV_8UC3);
   cv::mixChannels(std::vector<cv::Mat>{rgb},
                   std::vector<cv::Mat>{bgr},
@@ -565,38 +752,34 @@ void WriteGridImage(const PreparedFrame& frame,
       true);
 }
 
-void WriteMvsWorkspace(const ExportInput& input,
-                       const std::vector<PreparedFrame>& frames,
-                       const ColmapModel& grid_model,
-                       const ExportOptions& options,
-                       const fs::path& folder) {
-  const fs::path sparse = folder / "sparse";
-  const fs::path stereo = folder / "stereo";
-  for (const fs::path& sub : {sparse,
-                              stereo / "depth_maps",
-                              stereo / "normal_maps",
-                              folder / "images"}) {
-    CreateWritableDirectory(sub);
+// The COLMAP dense workspace in `folder`, fed keyframe by keyframe; the
+// model and the configuration files follow the last one.
+class MvsWriter {
+ public:
+  MvsWriter(const ExportOptions& options, fs::path folder)
+      : options_(options), folder_(std::move(folder)) {
+    for (const fs::path& sub : {folder_ / "sparse",
+                                stereo() / "depth_maps",
+                                stereo() / "normal_maps",
+                                folder_ / "images"}) {
+      CreateWritableDirectory(sub);
+    }
   }
-  WriteColmapModel(sparse, grid_model, ColmapFormat::kBinary);
-  std::string fusion_cfg;
-  std::string patch_match_cfg;
-  for (size_t i = 0; i < frames.size(); ++i) {
-    const PreparedFrame& frame = frames[i];
-    const std::string& name = input.frames[i].image_name;
-    WriteGridImage(frame, name, folder / "images" / name);
+
+  void Add(const LoadedFrame& frame, const std::string& name) {
+    WriteGridImage(frame, name, folder_ / "images" / name);
     // Only confident depth enters the workspace, and normals come from it
     // alone; COLMAP marks missing values with 0 in both maps.
     ImageF confident_depth = ImageF::Zero(frame.height(), frame.width());
     for (int row = 0; row < frame.height(); ++row) {
       for (int col = 0; col < frame.width(); ++col) {
         if (frame.Confident(row, col)) {
-          confident_depth(row, col) = frame.frame->depth(row, col);
+          confident_depth(row, col) = frame.maps.depth(row, col);
         }
       }
     }
-    const DenseMap normals =
-        NormalMapFromDepth(confident_depth, frame.intrinsics, options.normals);
+    const DenseMap normals = NormalMapFromDepth(
+        confident_depth, frame.geometry->intrinsics, options_.normals);
     DenseMap depth = DenseMapFromImage(confident_depth);
     for (int row = 0; row < frame.height(); ++row) {
       for (int col = 0; col < frame.width(); ++col) {
@@ -607,33 +790,86 @@ void WriteMvsWorkspace(const ExportInput& input,
       }
     }
     const fs::path depth_path =
-        stereo / "depth_maps" / (name + ".geometric.bin");
+        stereo() / "depth_maps" / (name + ".geometric.bin");
     const fs::path normal_path =
-        stereo / "normal_maps" / (name + ".geometric.bin");
+        stereo() / "normal_maps" / (name + ".geometric.bin");
     CreateParentFolders(depth_path);
     CreateParentFolders(normal_path);
     WriteColmapDenseMap(depth_path, depth);
     WriteColmapDenseMap(normal_path, normals);
-    fusion_cfg += name + "\n";
+    fusion_cfg_ += name + "\n";
     // COLMAP's own default for a reference image without an explicit list:
     // the 20 most overlapping images by shared sparse points.
-    patch_match_cfg += name + "\n__auto__, 20\n";
+    patch_match_cfg_ += name + "\n__auto__, 20\n";
   }
-  const auto write_text = [](const fs::path& path, const std::string& text) {
-    WriteFileAtomically(path, [&](std::ostream& out) { out << text; });
-  };
-  write_text(stereo / "fusion.cfg", fusion_cfg);
-  write_text(stereo / "patch-match.cfg", patch_match_cfg);
-}
 
-SparseExport BuildSparse(const ExportInput& input,
-                         const std::vector<PreparedFrame>& frames,
-                         const ExportOptions& options) {
-  std::vector<Track> tracks = LinkTracks(frames, options);
-  Subsample(static_cast<size_t>(options.max_sparse_points), &tracks);
+  void Finish(const ColmapModel& grid_model) const {
+    WriteColmapModel(folder_ / "sparse", grid_model, ColmapFormat::kBinary);
+    const auto write_text = [](const fs::path& path, const std::string& text) {
+      WriteFileAtomically(path, [&](std::ostream& out) { out << text; });
+    };
+    write_text(stereo() / "fusion.cfg", fusion_cfg_);
+    write_text(stereo() / "patch-match.cfg", patch_match_cfg_);
+  }
+
+ private:
+  fs::path stereo() const { return folder_ / "stereo"; }
+
+  const ExportOptions& options_;
+  fs::path folder_;
+  // A line or two per keyframe: small next to its cameras.
+  std::string fusion_cfg_;
+  std::string patch_match_cfg_;
+};
+
+// ------------------------------------------------------------ stream --
+
+// The one pass over the keyframes: reads each keyframe's maps once, in
+// order, hands them to `visit` and links the tracks seeded in each keyframe
+// as soon as the window of keyframes around it is loaded; then the sparse
+// model of those tracks. Tracks wait in a scratch file in `scratch_folder`.
+SparseExport StreamKeyframes(
+    const ExportInput& input,
+    const ExportOptions& options,
+    const fs::path& scratch_folder,
+    const std::function<void(size_t, const LoadedFrame&)>& visit) {
+  std::vector<FrameGeometry> geometry = PrepareGeometry(input, options);
+  const int num_frames = static_cast<int>(geometry.size());
+  const int window_keyframes = options.track_window_keyframes;
+  ScratchFile tracks(scratch_folder);
+  size_t num_tracks = 0;
+  FrameWindow window;
+  const auto link = [&](int seed) {
+    num_tracks +=
+        LinkSeeds(seed, num_frames, &window, options, tracks.stream());
+    // The next seed needs no keyframe before its own window.
+    window.DropBefore(seed + 1 - window_keyframes);
+  };
+  for (int k = 0; k < num_frames; ++k) {
+    ExportMaps maps = input.load_maps(k);
+    FrameGeometry& frame = geometry[k];
+    frame.mapping =
+        ValidatedGridMapping(input, options, k, maps, geometry.front());
+    frame.width = maps.width();
+    frame.height = maps.height();
+    const CoverageGrid coverage(
+        frame.width, frame.height, options.track_grid_step_px);
+    window.Push({&frame, std::move(maps), coverage});
+    visit(k, window.at(k));
+    if (k >= window_keyframes) link(k - window_keyframes);
+  }
+  for (int seed = std::max(0, num_frames - window_keyframes); seed < num_frames;
+       ++seed) {
+    link(seed);
+  }
+  tracks.Rewind();
+  const std::vector<Track> kept =
+      ReadKeptTracks(tracks.stream(),
+                     num_tracks,
+                     static_cast<size_t>(options.max_sparse_points));
   SparseExport result;
-  result.model = MakeModel(input, frames, tracks, options, false);
-  result.grid_model = MakeModel(input, frames, tracks, options, true);
+  result.model = MakeModel(input, geometry, kept, options, false);
+  result.grid_model = MakeModel(input, geometry, kept, options, true);
   return result;
 }
 
@@ -689,14 +925,16 @@ void CheckExportFolder(const fs::path& output, bool overwrite) {
 
 void ValidateExportInput(const ExportInput& input,
                          const ExportOptions& options) {
-  if (input.frames.empty()) {
+  if (input.cameras.empty()) {
     VGGT_SLAM_THROW_INPUT(
         "nothing to export: the reconstruction has no "
         "keyframes");
   }
+  VGGT_SLAM_CHECK(static_cast<bool>(input.load_maps),
+                  "export input without a map reader");
   std::unordered_map<std::string, size_t> names;
-  for (size_t i = 0; i < input.frames.size(); ++i) {
-    const ExportFrame& frame = input.frames[i];
+  for (size_t i = 0; i < input.cameras.size(); ++i) {
+    const ExportCamera& frame = input.cameras[i];
     const std::string label = FrameLabel(input, i);
     if (frame.image_name.empty() ||
         std::any_of(frame.image_name.begin(),
@@ -737,65 +975,24 @@ void ValidateExportInput(const ExportInput& input,
       VGGT_SLAM_THROW_INPUT(label << ": intrinsics must be finite and upper "
                                      "triangular with positive focal lengths");
     }
-    if (frame.depth.size() == 0 ||
-        frame.confidence.rows() != frame.depth.rows() ||
-        frame.confidence.cols() != frame.depth.cols()) {
-      VGGT_SLAM_THROW_INPUT(label << ": depth " << frame.depth.cols() << "x"
-                                  << frame.depth.rows() << " and confidence "
-                                  << frame.confidence.cols() << "x"
-                                  << frame.confidence.rows()
-                                  << " must be non-empty and of one size");
-    }
-    for (int row = 0; row < frame.height(); ++row) {
-      for (int col = 0; col < frame.width(); ++col) {
-        if (!std::isfinite(frame.depth(row, col)) ||
-            !std::isfinite(frame.confidence(row, col))) {
-          VGGT_SLAM_THROW_INPUT(label << ": depth or confidence at pixel ("
-                                      << col << ", " << row
-                                      << ") is not finite");
-        }
-      }
-    }
     if (!std::isfinite(frame.confidence_threshold)) {
       VGGT_SLAM_THROW_INPUT(label
                             << ": the confidence threshold is not finite");
-    }
-    const size_t pixels = static_cast<size_t>(frame.width()) * frame.height();
-    if (!frame.rgb.empty() && frame.rgb.size() != pixels * 3) {
-      VGGT_SLAM_THROW_INPUT(label << ": " << frame.rgb.size()
-                                  << " colour bytes for a " << frame.width()
-                                  << "x" << frame.height()
-                                  << " grid (expected width*height*3)");
-    }
-    if (options.export_mvs && frame.rgb.empty()) {
-      VGGT_SLAM_THROW_INPUT(label << ": --export_mvs needs the keyframe's "
-                                     "colours for the workspace images");
     }
     if (options.export_mvs && !cv::haveImageWriter(frame.image_name)) {
       VGGT_SLAM_THROW_INPUT(label << ": --export_mvs cannot write an image "
                                      "with this file extension (use e.g. "
                                      ".jpg or .png)");
     }
-    ComputeNetworkGridMapping(frame.original_width,
-                              frame.original_height,
-                              frame.width(),
-                              frame.height(),
-                              label);
-    if (options.single_camera &&
-        (frame.original_width != input.frames[0].original_width ||
-         frame.original_height != input.frames[0].original_height ||
-         frame.width() != input.frames[0].width() ||
-         frame.height() != input.frames[0].height())) {
-      VGGT_SLAM_THROW_INPUT(label << ": --single_camera 1 needs every image "
-                                     "at one size, but this one differs from "
-                                  << FrameLabel(input, 0));
-    }
   }
 }
 
 SparseExport BuildSparseExport(const ExportInput& input,
                                const ExportOptions& options) {
-  return BuildSparse(input, PrepareFrames(input, options), options);
+  return StreamKeyframes(input,
+                         options,
+                         fs::temp_directory_path(),
+                         [](size_t, const LoadedFrame&) {});
 }
 
 ExportSummary Export(const ExportInput& input,
@@ -806,11 +1003,24 @@ ExportSummary Export(const ExportInput& input,
   ValidateExportInput(input, options);
   CheckExportFolder(output, options.overwrite);
 
-  const std::vector<PreparedFrame> frames = PrepareFrames(input, options);
-  const SparseExport sparse_export = BuildSparse(input, frames, options);
+  ExportSummary summary;
+  // Everything the pass writes is staged: a keyframe that fails on reading
+  // leaves no output behind.
+  std::optional<StagedFolder> mvs_folder;
+  std::optional<MvsWriter> mvs;
+  if (options.export_mvs) {
+    summary.mvs_path = output / "mvs";
+    mvs_folder.emplace(summary.mvs_path);
+    mvs.emplace(options, mvs_folder->path());
+  }
+  DensePlyWriter dense(options, output);
+  const SparseExport sparse_export = StreamKeyframes(
+      input, options, output, [&](size_t i, const LoadedFrame& frame) {
+        dense.Add(frame);
+        if (mvs) mvs->Add(frame, input.cameras[i].image_name);
+      });
   const ColmapModel& model = sparse_export.model;
 
-  ExportSummary summary;
   summary.num_cameras = model.cameras.size();
   summary.num_images = model.images.size();
   summary.num_points3D = model.points3D.size();
@@ -848,13 +1058,12 @@ ExportSummary Export(const ExportInput& input,
 
   summary.dense_ply_path = output / "dense" / "points.ply";
   CreateWritableDirectory(output / "dense");
-  summary.num_dense_points =
-      WriteDensePly(frames, options, summary.dense_ply_path);
+  summary.num_dense_points = dense.Write(summary.dense_ply_path);
 
   Trajectory trajectory;
-  for (const ExportFrame& frame : input.frames) {
-    trajectory.timestamps_s.push_back(frame.timestamp_s);
-    trajectory.world_from_cam.push_back(frame.world_from_cam);
+  for (const ExportCamera& camera : input.cameras) {
+    trajectory.timestamps_s.push_back(camera.timestamp_s);
+    trajectory.world_from_cam.push_back(camera.world_from_cam);
   }
   if (options.trajectory_format == TrajectoryFormat::kTum) {
     WriteTumTrajectory(summary.trajectory_path, trajectory);
@@ -862,12 +1071,9 @@ ExportSummary Export(const ExportInput& input,
     WriteKittiTrajectory(summary.trajectory_path, trajectory);
   }
 
-  if (options.export_mvs) {
-    summary.mvs_path = output / "mvs";
-    StagedFolder mvs(summary.mvs_path);
-    WriteMvsWorkspace(
-        input, frames, sparse_export.grid_model, options, mvs.path());
-    mvs.Commit();
+  if (mvs) {
+    mvs->Finish(sparse_export.grid_model);
+    mvs_folder->Commit();
   }
   LogInfo("export: " + std::to_string(summary.num_images) + " images, " +
           std::to_string(summary.num_points3D) + " sparse points (mean track " +

@@ -3,7 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <limits>
+#include <memory>
 #include <set>
 
 #include "vggt_slam/io/colmap_model.h"
@@ -74,27 +77,35 @@ Rigid3d CameraPose(int index) {
   return world_from_cam;
 }
 
+// A keyframe with its maps, as the export's caller reads them.
+struct SceneFrame {
+  ExportCamera camera;
+  ExportMaps maps;
+};
+
 // Frame `index` of a 640x480 camera in the network's 518x392 grid.
-ExportFrame MakeFrame(int index) {
-  ExportFrame frame;
-  frame.image_name = "rgb/" + std::to_string(1000 + index) + ".png";
-  frame.timestamp_s = 1000.0 + 0.5 * index;
-  frame.original_width = 640;
-  frame.original_height = 480;
-  frame.world_from_cam = CameraPose(index);
-  frame.intrinsics << 420.0 + index, 0.0, 259.0, 0.0, 421.0 + index, 196.0, 0.0,
-      0.0, 1.0;
+SceneFrame MakeFrame(int index) {
+  SceneFrame scene_frame;
+  ExportCamera& camera = scene_frame.camera;
+  camera.image_name = "rgb/" + std::to_string(1000 + index) + ".png";
+  camera.timestamp_s = 1000.0 + 0.5 * index;
+  camera.original_width = 640;
+  camera.original_height = 480;
+  camera.world_from_cam = CameraPose(index);
+  camera.intrinsics << 420.0 + index, 0.0, 259.0, 0.0, 421.0 + index, 196.0,
+      0.0, 0.0, 1.0;
+  camera.confidence_threshold = 1.0f;
+  ExportMaps& frame = scene_frame.maps;
   const int width = 518;
   const int height = 392;
   frame.depth = ImageF::Zero(height, width);
   frame.confidence = ImageF::Zero(height, width);
-  frame.confidence_threshold = 1.0f;
   frame.rgb.resize(static_cast<size_t>(width) * height * 3);
-  const Eigen::Matrix3d k_inv = frame.intrinsics.inverse();
-  const Eigen::Vector3d centre = frame.world_from_cam.translation();
+  const Eigen::Matrix3d k_inv = camera.intrinsics.inverse();
+  const Eigen::Vector3d centre = camera.world_from_cam.translation();
   for (int row = 0; row < height; ++row) {
     for (int col = 0; col < width; ++col) {
-      const Eigen::Vector3d ray = frame.world_from_cam.linear() *
+      const Eigen::Vector3d ray = camera.world_from_cam.linear() *
                                   (k_inv * Eigen::Vector3d(col, row, 1));
       double best = std::numeric_limits<double>::infinity();
       bool confident = false;
@@ -118,24 +129,45 @@ ExportFrame MakeFrame(int index) {
       }
     }
   }
-  return frame;
+  return scene_frame;
 }
 
-const ExportInput& SceneInput() {
-  static const ExportInput input = [] {
-    ExportInput result;
-    for (int i = 0; i < 12; ++i) result.frames.push_back(MakeFrame(i));
+const std::vector<SceneFrame>& SceneFrames() {
+  static const std::vector<SceneFrame> frames = [] {
+    std::vector<SceneFrame> result;
+    for (int i = 0; i < 12; ++i) result.push_back(MakeFrame(i));
     return result;
   }();
+  return frames;
+}
+
+// The export input of `frames`, whose maps are copied out on demand. Each
+// index the export asks for is appended to `requests` when given.
+ExportInput InputOf(std::vector<SceneFrame> frames,
+                    std::shared_ptr<std::vector<size_t>> requests = nullptr) {
+  const auto held =
+      std::make_shared<const std::vector<SceneFrame>>(std::move(frames));
+  ExportInput input;
+  for (const SceneFrame& frame : *held) input.cameras.push_back(frame.camera);
+  input.load_maps = [held, requests](size_t index) {
+    if (requests != nullptr) requests->push_back(index);
+    return held->at(index).maps;
+  };
   return input;
 }
 
-size_t CountConfident(const ExportInput& input) {
+const ExportInput& SceneInput() {
+  static const ExportInput input = InputOf(SceneFrames());
+  return input;
+}
+
+size_t CountConfident(const std::vector<SceneFrame>& frames) {
   size_t count = 0;
-  for (const ExportFrame& frame : input.frames) {
-    count += ((frame.depth.array() > 0) &&
-              (frame.confidence.array() > frame.confidence_threshold))
-                 .count();
+  for (const SceneFrame& frame : frames) {
+    count +=
+        ((frame.maps.depth.array() > 0) &&
+         (frame.maps.confidence.array() > frame.camera.confidence_threshold))
+            .count();
   }
   return count;
 }
@@ -188,7 +220,7 @@ TEST(Export, CamerasUndoTheResizeAtTheOriginalResolution) {
     EXPECT_EQ(grid.params,
               (std::vector<double>{420.0 + i, 421.0 + i, 259, 196}));
     EXPECT_EQ(sparse.model.images.at(i + 1).name,
-              SceneInput().frames[i].image_name);
+              SceneInput().cameras[i].image_name);
   }
 }
 
@@ -217,7 +249,7 @@ TEST(Export, SparseTracksAreConsistentAndOnTheSurface) {
           1e-2);
       // Visible, not occluded: the frame's own depth along that pixel
       // agrees with the point.
-      const ExportFrame& frame = SceneInput().frames[element.image_id - 1];
+      const ExportMaps& frame = SceneFrames()[element.image_id - 1].maps;
       const ColmapImage& grid_image =
           sparse.grid_model.images.at(element.image_id);
       const Eigen::Vector2d uv = grid_image.points2D[element.point2D_idx].xy;
@@ -258,7 +290,7 @@ TEST(Export, TracksSkipOccludedViewsAndKeepVisibleOnes) {
       in_track.insert(element.image_id);
     }
     for (const auto& [image_id, image] : sparse.grid_model.images) {
-      const ExportFrame& frame = SceneInput().frames[image_id - 1];
+      const ExportCamera& frame = SceneInput().cameras[image_id - 1];
       const Eigen::Vector3d in_cam = image.CamFromWorld() * point.xyz;
       const Eigen::Vector3d pixel = frame.intrinsics * in_cam;
       const Eigen::Vector2d uv = pixel.head<2>() / pixel.z();
@@ -329,9 +361,9 @@ TEST(Export, WritesTheLayoutAndNothingElse) {
       ReadTumTrajectory(output / "trajectory_tum.txt");
   ASSERT_EQ(trajectory.size(), 12u);
   for (size_t i = 0; i < 12; ++i) {
-    EXPECT_EQ(trajectory.timestamps_s[i], SceneInput().frames[i].timestamp_s);
+    EXPECT_EQ(trajectory.timestamps_s[i], SceneInput().cameras[i].timestamp_s);
     EXPECT_LT((trajectory.world_from_cam[i].matrix() -
-               SceneInput().frames[i].world_from_cam.matrix())
+               SceneInput().cameras[i].world_from_cam.matrix())
                   .cwiseAbs()
                   .maxCoeff(),
               1e-12);
@@ -340,7 +372,7 @@ TEST(Export, WritesTheLayoutAndNothingElse) {
   const std::vector<std::string> fusion =
       ReadLines(output / "mvs/stereo/fusion.cfg");
   ASSERT_EQ(fusion.size(), 12u);
-  EXPECT_EQ(fusion[3], SceneInput().frames[3].image_name);
+  EXPECT_EQ(fusion[3], SceneInput().cameras[3].image_name);
   const std::vector<std::string> patch_match =
       ReadLines(output / "mvs/stereo/patch-match.cfg");
   ASSERT_EQ(patch_match.size(), 24u);
@@ -350,7 +382,7 @@ TEST(Export, WritesTheLayoutAndNothingElse) {
 TEST(Export, DensePlyHoldsEveryConfidentPixel) {
   const fs::path output = testing::MakeTempDir("export_dense") / "out";
   const ExportSummary summary = Export(SceneInput(), ExportOptions(), output);
-  const size_t expected = CountConfident(SceneInput());
+  const size_t expected = CountConfident(SceneFrames());
   EXPECT_EQ(summary.num_dense_points, expected);
   const PlyVertices vertices = ReadPlyVertices(output / "dense/points.ply");
   ASSERT_EQ(vertices.count, expected);
@@ -381,13 +413,13 @@ TEST(Export, VoxelDownsamplingKeepsOnePointPerVoxel) {
                                std::lround(std::floor(x.z() / 0.05))};
   };
   std::set<std::array<long, 3>> occupied;
-  for (const ExportFrame& frame : SceneInput().frames) {
-    const Eigen::Matrix3d k_inv = frame.intrinsics.inverse();
+  for (const auto& [camera, frame] : SceneFrames()) {
+    const Eigen::Matrix3d k_inv = camera.intrinsics.inverse();
     for (int row = 0; row < frame.height(); ++row) {
       for (int col = 0; col < frame.width(); ++col) {
-        if (!(frame.confidence(row, col) > frame.confidence_threshold))
+        if (!(frame.confidence(row, col) > camera.confidence_threshold))
           continue;
-        occupied.insert(key(frame.world_from_cam *
+        occupied.insert(key(camera.world_from_cam *
                             (static_cast<double>(frame.depth(row, col)) *
                              (k_inv * Eigen::Vector3d(col, row, 1.0)))));
       }
@@ -410,12 +442,12 @@ TEST(Export, MvsMapsHoldTheConfidentDepth) {
   ExportOptions options;
   options.export_mvs = true;
   Export(SceneInput(), options, output);
-  const ExportFrame& frame = SceneInput().frames[5];
+  const auto& [camera, frame] = SceneFrames()[5];
   const fs::path stem = output / "mvs/stereo";
   const DenseMap depth = ReadColmapDenseMap(
-      stem / "depth_maps" / (frame.image_name + ".geometric.bin"));
+      stem / "depth_maps" / (camera.image_name + ".geometric.bin"));
   const DenseMap normals = ReadColmapDenseMap(
-      stem / "normal_maps" / (frame.image_name + ".geometric.bin"));
+      stem / "normal_maps" / (camera.image_name + ".geometric.bin"));
   ASSERT_EQ(depth.width, 518);
   ASSERT_EQ(depth.height, 392);
   ASSERT_EQ(normals.channels, 3);
@@ -423,7 +455,7 @@ TEST(Export, MvsMapsHoldTheConfidentDepth) {
   for (int row = 0; row < 392; row += 7) {
     for (int col = 0; col < 518; col += 7) {
       const bool confident =
-          frame.confidence(row, col) > frame.confidence_threshold;
+          frame.confidence(row, col) > camera.confidence_threshold;
       if (!confident) {
         EXPECT_EQ(depth.at(row, col), 0.0f);
         continue;
@@ -438,7 +470,7 @@ TEST(Export, MvsMapsHoldTheConfidentDepth) {
     }
   }
   EXPECT_GT(with_depth, 2000u);
-  EXPECT_TRUE(fs::exists(output / "mvs/images" / frame.image_name));
+  EXPECT_TRUE(fs::exists(output / "mvs/images" / camera.image_name));
 }
 
 TEST(Export, KittiTrajectoryReplacesTumOnOverwrite) {
@@ -452,6 +484,93 @@ TEST(Export, KittiTrajectoryReplacesTumOnOverwrite) {
   const Trajectory trajectory =
       ReadKittiTrajectory(output / "trajectory_kitti.txt");
   EXPECT_EQ(trajectory.size(), 12u);
+}
+
+std::string ReadBytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST(Export, ReadsEachKeyframeOnceInOrder) {
+  const auto requests = std::make_shared<std::vector<size_t>>();
+  ExportOptions options;
+  options.export_mvs = true;
+  options.track_window_keyframes = 3;
+  Export(InputOf(SceneFrames(), requests),
+         options,
+         testing::MakeTempDir("export_order") / "out");
+  std::vector<size_t> expected(SceneFrames().size());
+  for (size_t i = 0; i < expected.size(); ++i) expected[i] = i;
+  EXPECT_EQ(*requests, expected);
+}
+
+// Dense points and MVS maps of a keyframe depend on that keyframe alone, so
+// the streamed export of all keyframes must hold exactly what exports of
+// each keyframe alone hold, concatenated in keyframe order under one header.
+TEST(Export, StreamedOutputsAreThoseOfSingleKeyframeExports) {
+  const fs::path dir = testing::MakeTempDir("export_concat");
+  ExportOptions options;
+  options.export_mvs = true;
+  // A window smaller than the sequence, so that keyframes leave it.
+  options.track_window_keyframes = 2;
+  const ExportSummary all = Export(SceneInput(), options, dir / "all");
+  const std::string ply = ReadBytes(dir / "all/dense/points.ply");
+  const std::string header = PointCloudPlyHeader(all.num_dense_points);
+  ASSERT_EQ(ply.compare(0, header.size(), header), 0);
+  EXPECT_EQ(ply.size() - header.size(), all.num_dense_points * 19)
+      << "the header's vertex count must match the records";
+  std::string bodies;
+  for (size_t i = 0; i < SceneFrames().size(); ++i) {
+    const fs::path one = dir / std::to_string(i);
+    const ExportSummary single =
+        Export(InputOf({SceneFrames()[i]}), options, one);
+    const std::string single_ply = ReadBytes(one / "dense/points.ply");
+    bodies +=
+        single_ply.substr(PointCloudPlyHeader(single.num_dense_points).size());
+    const std::string& name = SceneFrames()[i].camera.image_name;
+    for (const std::string& file :
+         {"images/" + name,
+          "stereo/depth_maps/" + name + ".geometric.bin",
+          "stereo/normal_maps/" + name + ".geometric.bin"}) {
+      EXPECT_EQ(ReadBytes(dir / "all/mvs" / file),
+                ReadBytes(one / "mvs" / file))
+          << file;
+    }
+  }
+  EXPECT_EQ(ply.substr(header.size()), bodies);
+}
+
+// The tracks wait on disk until their number is known; the capped model must
+// be the uniform subsample of the uncapped one, point for point.
+TEST(Export, CappedModelIsTheUniformSubsampleOfTheFullOne) {
+  const SparseExport full = BuildSparseExport(SceneInput(), ExportOptions());
+  const size_t count = full.model.points3D.size();
+  ExportOptions options;
+  options.max_sparse_points = static_cast<int>(count / 7);
+  const size_t limit = static_cast<size_t>(options.max_sparse_points);
+  const SparseExport capped = BuildSparseExport(SceneInput(), options);
+  ASSERT_EQ(capped.model.points3D.size(), limit);
+  uint64_t kept_id = 0;
+  for (size_t k = 0; k < count; ++k) {
+    if ((k + 1) * limit / count == k * limit / count) continue;
+    const ColmapPoint3D& expected = full.model.points3D.at(k + 1);
+    const ColmapPoint3D& point = capped.model.points3D.at(++kept_id);
+    EXPECT_EQ(point.xyz, expected.xyz) << k;
+    EXPECT_EQ(point.rgb, expected.rgb) << k;
+    EXPECT_EQ(point.error, expected.error) << k;
+    ASSERT_EQ(point.track.size(), expected.track.size()) << k;
+    for (size_t t = 0; t < point.track.size(); ++t) {
+      const uint32_t image_id = point.track[t].image_id;
+      EXPECT_EQ(image_id, expected.track[t].image_id);
+      EXPECT_EQ(capped.model.images.at(image_id)
+                    .points2D[point.track[t].point2D_idx]
+                    .xy,
+                full.model.images.at(image_id)
+                    .points2D[expected.track[t].point2D_idx]
+                    .xy);
+    }
+  }
+  EXPECT_EQ(kept_id, limit);
 }
 
 // ------------------------------------------------------------- bad inputs --
@@ -499,21 +618,22 @@ TEST(Export, UnwritableFolderIsRefused) {
 TEST(Export, NonFinitePoseOrPointNamesTheFrame) {
   const fs::path dir = testing::MakeTempDir("export_nan");
   ExportInput input = SceneInput();
-  input.frames[7].world_from_cam.translation().x() =
+  input.cameras[7].world_from_cam.translation().x() =
       std::numeric_limits<double>::quiet_NaN();
   std::string error = ExportError(input, ExportOptions(), dir / "a");
   EXPECT_NE(error.find("frame 7 (rgb/1007.png)"), std::string::npos) << error;
   EXPECT_NE(error.find("not finite"), std::string::npos) << error;
 
-  input = SceneInput();
-  input.frames[4].depth(10, 20) = std::numeric_limits<float>::infinity();
-  error = ExportError(input, ExportOptions(), dir / "b");
+  std::vector<SceneFrame> frames = SceneFrames();
+  frames[4].maps.depth(10, 20) = std::numeric_limits<float>::infinity();
+  error = ExportError(InputOf(frames), ExportOptions(), dir / "b");
   EXPECT_NE(error.find("frame 4 (rgb/1004.png)"), std::string::npos) << error;
   EXPECT_NE(error.find("(20, 10)"), std::string::npos) << error;
-  EXPECT_FALSE(fs::exists(dir / "b" / "sparse")) << "nothing may be written";
+  // Found while streaming, after frames 0-3 were read: nothing is left.
+  EXPECT_TRUE(fs::is_empty(dir / "b")) << "nothing may be written";
 
   input = SceneInput();
-  input.frames[2].world_from_cam.linear() *= 1.1;
+  input.cameras[2].world_from_cam.linear() *= 1.1;
   error = ExportError(input, ExportOptions(), dir / "c");
   EXPECT_NE(error.find("frame 2"), std::string::npos) << error;
   EXPECT_NE(error.find("rigid"), std::string::npos) << error;
@@ -522,25 +642,26 @@ TEST(Export, NonFinitePoseOrPointNamesTheFrame) {
 TEST(Export, OtherBadInputsNameTheFrame) {
   const fs::path dir = testing::MakeTempDir("export_bad");
   ExportInput input = SceneInput();
-  input.frames[1].image_name = "my image.png";
+  input.cameras[1].image_name = "my image.png";
   EXPECT_NE(ExportError(input, ExportOptions(), dir / "a").find("whitespace"),
             std::string::npos);
   input = SceneInput();
-  input.frames[3].image_name = input.frames[2].image_name;
+  input.cameras[3].image_name = input.cameras[2].image_name;
   EXPECT_NE(ExportError(input, ExportOptions(), dir / "b").find("frame 3"),
             std::string::npos);
   input = SceneInput();
-  input.frames[0].original_width = 700;
+  input.cameras[0].original_width = 700;
   EXPECT_NE(ExportError(input, ExportOptions(), dir / "c").find("518x"),
             std::string::npos);
-  input = SceneInput();
-  input.frames[6].rgb.clear();
+  std::vector<SceneFrame> frames = SceneFrames();
+  frames[6].maps.rgb.clear();
   ExportOptions mvs;
   mvs.export_mvs = true;
-  EXPECT_NE(ExportError(input, mvs, dir / "d").find("frame 6"),
+  EXPECT_NE(ExportError(InputOf(frames), mvs, dir / "d").find("frame 6"),
             std::string::npos);
+  EXPECT_TRUE(fs::is_empty(dir / "d")) << "the staged workspace is removed";
   input = SceneInput();
-  input.frames[8].image_name = "rgb/1008.notanimage";
+  input.cameras[8].image_name = "rgb/1008.notanimage";
   EXPECT_NE(ExportError(input, mvs, dir / "f").find("frame 8"),
             std::string::npos);
   EXPECT_FALSE(fs::exists(dir / "f" / "sparse")) << "refused before writing";

@@ -513,29 +513,39 @@ void Pipeline::Export() {
   for (const KeyframeCamera& camera : cameras) {
     const GraphNode& node = graph_.node(camera.node_id);
     const KeyframeInfo& info = keyframes_.at(camera.keyframe_index);
-    const FramePrediction frame = ReadCachedFrame(
-        SubmapCachePath(cache_dir_, node.submap_index), node.frame_index);
-    ExportFrame out;
+    ExportCamera out;
     out.image_name = info.name;
     out.timestamp_s = info.timestamp_s;
     out.original_width = info.width;
     out.original_height = info.height;
     out.world_from_cam = camera.world_from_cam;
-    // Known intrinsics stay fixed in the output cameras (docs/pipeline.md).
+    // Known intrinsics stay fixed in the output cameras (docs/pipeline.md);
+    // the node holds its cached frame's K.
     out.intrinsics = options_.camera_model == CameraModel::kKnown
-                         ? frame.intrinsics
+                         ? node.intrinsics
                          : camera.intrinsics;
-    out.depth = DepthInRecoveredCamera(
-        graph_.WorldFromNode(camera.node_id), frame, camera.world_from_cam);
-    out.confidence = frame.confidence;
     out.confidence_threshold = node.confidence_threshold;
-    // Colours of the network grid, from the image file (the cache has none).
-    ImageU8 grid = PreprocessImageU8(ReadImage(info.path));
-    if (grid.width == frame.width() && grid.height == frame.height()) {
-      out.rgb = std::move(grid.pixels);
-    }
-    input.frames.push_back(std::move(out));
+    input.cameras.push_back(std::move(out));
   }
+  // Each keyframe's maps are read from the cache when the export reaches
+  // it, so that the export's memory does not grow with the keyframes.
+  input.load_maps = [&](size_t index) {
+    const KeyframeCamera& camera = cameras[index];
+    const GraphNode& node = graph_.node(camera.node_id);
+    const FramePrediction frame = ReadCachedFrame(
+        SubmapCachePath(cache_dir_, node.submap_index), node.frame_index);
+    ExportMaps maps;
+    maps.depth = DepthInRecoveredCamera(
+        graph_.WorldFromNode(camera.node_id), frame, camera.world_from_cam);
+    maps.confidence = frame.confidence;
+    // Colours of the network grid, from the image file (the cache has none).
+    ImageU8 grid =
+        PreprocessImageU8(ReadImage(keyframes_.at(camera.keyframe_index).path));
+    if (grid.width == frame.width() && grid.height == frame.height()) {
+      maps.rgb = std::move(grid.pixels);
+    }
+    return maps;
+  };
   ExportOptions exports = options_.exports;
   // The folder was checked (or is being resumed) and holds the cache now.
   exports.overwrite = true;

@@ -9,7 +9,12 @@
 //                                                         (export_mvs)
 //
 // The input is a plain io-level type so that the back end, the simulator and
-// the pipeline can all fill it. Every file is written through
+// the pipeline can all fill it. The keyframes are streamed: one pass over
+// them, in order, writes the dense points, the MVS maps and the sparse
+// tracks (to an unnamed temporary file beside the outputs), so that memory
+// holds only a window of keyframes, the small per-keyframe cameras, the
+// sparse model (capped by max_sparse_points) and, with voxel_size > 0, the
+// voxel grid. Every file is written through
 // WriteFileAtomically and every folder (sparse/0, mvs) is assembled under a
 // temporary name and renamed when complete, so a crash never leaves a model
 // that looks valid but is half written.
@@ -18,6 +23,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -29,10 +35,12 @@
 
 namespace vggt_slam {
 
-// One keyframe of the global reconstruction. Everything pixel-based lives in
-// the network's grid (e.g. 518 x 392) with pixel centres at integer
-// coordinates, as VGGT predicts it.
-struct ExportFrame {
+// One keyframe of the global reconstruction without its per-pixel maps:
+// what every output needs of every keyframe, held for all of them (a few
+// hundred bytes each) while the export runs. Pixel quantities live in the
+// network's grid (e.g. 518 x 392) with pixel centres at integer coordinates,
+// as VGGT predicts them.
+struct ExportCamera {
   std::string image_name;  // relative to --image_path, no whitespace
   double timestamp_s = 0.0;
   int original_width = 0;  // size of the image file, pixels
@@ -41,14 +49,18 @@ struct ExportFrame {
   // K in grid pixels: upper triangular, K(2,2) = 1; skew is dropped from
   // the COLMAP cameras (PINHOLE).
   Eigen::Matrix3d intrinsics = Eigen::Matrix3d::Identity();
+  // A pixel is confident when confidence > this (METHOD.md §3: the submap's
+  // 25th percentile + 1e-6).
+  float confidence_threshold = 0.0f;
+};
+
+// The per-pixel maps of one keyframe, in its grid.
+struct ExportMaps {
   // Depth along the camera z axis in the reconstruction's scale, such that
   // world_from_cam * (depth(v,u) * K^-1 [u v 1]) is the reconstructed point;
   // height x width of the grid; <= 0 marks a pixel without depth.
   ImageF depth;
   ImageF confidence;  // same size
-  // A pixel is confident when confidence > this (METHOD.md §3: the submap's
-  // 25th percentile + 1e-6).
-  float confidence_threshold = 0.0f;
   // Grid colours, RGB interleaved row-major (height*width*3); may be empty
   // (points are then grey), required for export_mvs.
   std::vector<uint8_t> rgb;
@@ -57,9 +69,15 @@ struct ExportFrame {
   int height() const { return static_cast<int>(depth.rows()); }
 };
 
-// Each input keyframe once, in keyframe order.
+// Each input keyframe once, in keyframe order. The maps are read on demand,
+// so that the export's memory does not grow with the number of keyframes.
 struct ExportInput {
-  std::vector<ExportFrame> frames;
+  std::vector<ExportCamera> cameras;
+  // The maps of keyframe `index` (into `cameras`). The export calls it once
+  // per keyframe, in increasing order, and holds the maps of at most
+  // 2 * track_window_keyframes + 1 keyframes at a time. What it throws
+  // propagates (and leaves no output behind).
+  std::function<ExportMaps(size_t index)> load_maps;
 };
 
 struct ExportOptions {
@@ -116,12 +134,14 @@ struct ExportSummary {
 // computations; Export checks it again.
 void CheckExportFolder(const std::filesystem::path& output, bool overwrite);
 
-// Throws InputError naming the frame for anything the export cannot write:
-// empty input, a non-finite or non-rigid pose, invalid intrinsics, depth or
-// confidence of the wrong size or non-finite, colours of the wrong size, a
-// grid that does not match the original size, names with whitespace or
-// duplicates, frames of different sizes with single_camera, or export_mvs
-// without colours.
+// Throws InputError naming the frame for anything in the cameras that the
+// export cannot write: no keyframes, a non-finite or non-rigid pose,
+// invalid intrinsics, names with whitespace or duplicates, or export_mvs
+// with an image extension OpenCV cannot write. Export checks each keyframe's
+// maps when it reads them (depth or confidence of the wrong size or
+// non-finite, colours of the wrong size, a grid that does not match the
+// original size, frames of different sizes with single_camera, export_mvs
+// without colours) and throws InputError naming the frame.
 void ValidateExportInput(const ExportInput& input,
                          const ExportOptions& options);
 
@@ -135,7 +155,9 @@ void ValidateExportInput(const ExportInput& input,
 // first observation of a cell blocks new seeds there. Each 3-D point is the
 // mean of its observations' back-projections; its error is its mean
 // reprojection error in original-image pixels. Capped at max_sparse_points
-// by uniform subsampling. Image ids are 1 + frame index.
+// by uniform subsampling. Image ids are 1 + frame index. Streams the maps as
+// Export does; the tracks go to an unnamed file in the system's temporary
+// folder.
 struct SparseExport {
   ColmapModel model;       // original resolution
   ColmapModel grid_model;  // grid resolution (MVS)
@@ -144,7 +166,9 @@ SparseExport BuildSparseExport(const ExportInput& input,
                                const ExportOptions& options);
 
 // Writes every output into `output` (see the top of this file). Validates
-// the options and the input first and writes nothing when they are bad.
+// the options and the cameras first; every output is staged under a
+// temporary name until the last keyframe has been read, so bad options, a
+// bad camera or a bad keyframe's maps leave no output.
 ExportSummary Export(const ExportInput& input,
                      const ExportOptions& options,
                      const std::filesystem::path& output);
