@@ -329,13 +329,17 @@ Track ReadTrack(std::istream& in) {
   return track;
 }
 
-// The keyframes whose maps are in memory: [first(), first() + size()).
+// The keyframes whose maps are in memory, consecutive.
 class FrameWindow {
  public:
-  int first() const { return first_; }
-  int end() const { return first_ + static_cast<int>(frames_.size()); }
-  const LoadedFrame& at(int index) const { return frames_[index - first_]; }
-  LoadedFrame& at(int index) { return frames_[index - first_]; }
+  // The keyframe `index`, which must be in the window.
+  LoadedFrame& at(int index) {
+    VGGT_SLAM_CHECK(
+        index >= first_ && index < first_ + static_cast<int>(frames_.size()),
+        "keyframe " << index << " is outside the export's window [" << first_
+                    << ", " << first_ + frames_.size() << ")");
+    return frames_[index - first_];
+  }
   void Push(LoadedFrame frame) { frames_.push_back(std::move(frame)); }
   // Releases the keyframes before `index`.
   void DropBefore(int index) {
@@ -676,6 +680,7 @@ class DensePlyWriter {
                       });
     body_->stream().write(buffer_.data(),
                           static_cast<std::streamsize>(buffer_.size()));
+    bytes_ += buffer_.size();
   }
 
   // Writes the PLY through WriteFileAtomically; returns its vertex count.
@@ -691,8 +696,20 @@ class DensePlyWriter {
         [&](std::ostream& out) {
           const std::string header = PointCloudPlyHeader(count_);
           out.write(header.data(), static_cast<std::streamsize>(header.size()));
-          // Copying nothing would set the stream's failbit.
-          if (count_ > 0) out << body_->stream().rdbuf();
+          // In 1 MiB blocks: the stream's own buffer is a few KB, and the
+          // body can be many GB.
+          std::istream& body = body_->stream();
+          std::vector<char> block(1 << 20);
+          size_t copied = 0;
+          while (body.read(block.data(),
+                           static_cast<std::streamsize>(block.size())) ||
+                 body.gcount() > 0) {
+            out.write(block.data(), body.gcount());
+            copied += static_cast<size_t>(body.gcount());
+          }
+          VGGT_SLAM_CHECK(copied == bytes_,
+                          "the dense PLY's scratch file holds "
+                              << copied << " bytes of " << bytes_);
         },
         true);
     return count_;
@@ -703,6 +720,7 @@ class DensePlyWriter {
   std::optional<ScratchFile> body_;
   std::string buffer_;
   size_t count_ = 0;
+  size_t bytes_ = 0;  // written to body_
 };
 
 // ---------------------------------------------------------------- mvs --
@@ -826,9 +844,15 @@ class MvsWriter {
 
 // The one pass over the keyframes: reads each keyframe's maps once, in
 // order, hands them to `visit` and links the tracks seeded in each keyframe
-// as soon as the window of keyframes around it is loaded; then the sparse
-// model of those tracks. Tracks wait in a scratch file in `scratch_folder`.
-SparseExport StreamKeyframes(
+// as soon as the window of keyframes around it is loaded. Tracks wait in a
+// scratch file in `scratch_folder` until their number is known; the ones
+// the model keeps come back.
+struct StreamedTracks {
+  std::vector<FrameGeometry> geometry;
+  std::vector<Track> kept;
+};
+
+StreamedTracks StreamKeyframes(
     const ExportInput& input,
     const ExportOptions& options,
     const fs::path& scratch_folder,
@@ -863,13 +887,11 @@ SparseExport StreamKeyframes(
     link(seed);
   }
   tracks.Rewind();
-  const std::vector<Track> kept =
-      ReadKeptTracks(tracks.stream(),
-                     num_tracks,
-                     static_cast<size_t>(options.max_sparse_points));
-  SparseExport result;
-  result.model = MakeModel(input, geometry, kept, options, false);
-  result.grid_model = MakeModel(input, geometry, kept, options, true);
+  StreamedTracks result;
+  result.kept = ReadKeptTracks(tracks.stream(),
+                               num_tracks,
+                               static_cast<size_t>(options.max_sparse_points));
+  result.geometry = std::move(geometry);
   return result;
 }
 
@@ -989,10 +1011,17 @@ void ValidateExportInput(const ExportInput& input,
 
 SparseExport BuildSparseExport(const ExportInput& input,
                                const ExportOptions& options) {
-  return StreamKeyframes(input,
-                         options,
-                         fs::temp_directory_path(),
-                         [](size_t, const LoadedFrame&) {});
+  const StreamedTracks streamed =
+      StreamKeyframes(input,
+                      options,
+                      fs::temp_directory_path(),
+                      [](size_t, const LoadedFrame&) {});
+  SparseExport result;
+  result.model =
+      MakeModel(input, streamed.geometry, streamed.kept, options, false);
+  result.grid_model =
+      MakeModel(input, streamed.geometry, streamed.kept, options, true);
+  return result;
 }
 
 ExportSummary Export(const ExportInput& input,
@@ -1014,26 +1043,11 @@ ExportSummary Export(const ExportInput& input,
     mvs.emplace(options, mvs_folder->path());
   }
   DensePlyWriter dense(options, output);
-  const SparseExport sparse_export = StreamKeyframes(
+  StreamedTracks streamed = StreamKeyframes(
       input, options, output, [&](size_t i, const LoadedFrame& frame) {
         dense.Add(frame);
         if (mvs) mvs->Add(frame, input.cameras[i].image_name);
       });
-  const ColmapModel& model = sparse_export.model;
-
-  summary.num_cameras = model.cameras.size();
-  summary.num_images = model.images.size();
-  summary.num_points3D = model.points3D.size();
-  summary.num_observations = model.NumObservations();
-  summary.mean_track_length = model.MeanTrackLength();
-  for (const auto& [id, point] : model.points3D) {
-    summary.mean_reprojection_error_px += point.error;
-  }
-  if (!model.points3D.empty()) {
-    summary.mean_reprojection_error_px /=
-        static_cast<double>(model.points3D.size());
-  }
-
   // Outputs of an earlier run that this run does not rewrite would be
   // mistaken for its own.
   summary.trajectory_path =
@@ -1051,6 +1065,22 @@ ExportSummary Export(const ExportInput& input,
   summary.sparse_path = output / "sparse" / "0";
   CreateWritableDirectory(output / "sparse");
   {
+    // One model in memory at a time (the grid model follows for the MVS
+    // workspace): with long tracks each is several times the tracks' size.
+    const ColmapModel model =
+        MakeModel(input, streamed.geometry, streamed.kept, options, false);
+    summary.num_cameras = model.cameras.size();
+    summary.num_images = model.images.size();
+    summary.num_points3D = model.points3D.size();
+    summary.num_observations = model.NumObservations();
+    summary.mean_track_length = model.MeanTrackLength();
+    for (const auto& [id, point] : model.points3D) {
+      summary.mean_reprojection_error_px += point.error;
+    }
+    if (!model.points3D.empty()) {
+      summary.mean_reprojection_error_px /=
+          static_cast<double>(model.points3D.size());
+    }
     StagedFolder sparse(summary.sparse_path);
     WriteColmapModel(sparse.path(), model, options.output_type);
     sparse.Commit();
@@ -1072,7 +1102,8 @@ ExportSummary Export(const ExportInput& input,
   }
 
   if (mvs) {
-    mvs->Finish(sparse_export.grid_model);
+    mvs->Finish(
+        MakeModel(input, streamed.geometry, streamed.kept, options, true));
     mvs_folder->Commit();
   }
   LogInfo("export: " + std::to_string(summary.num_images) + " images, " +

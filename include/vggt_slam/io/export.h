@@ -11,10 +11,10 @@
 // The input is a plain io-level type so that the back end, the simulator and
 // the pipeline can all fill it. The keyframes are streamed: one pass over
 // them, in order, writes the dense points, the MVS maps and the sparse
-// tracks (to an unnamed temporary file beside the outputs), so that memory
-// holds only a window of keyframes, the small per-keyframe cameras, the
-// sparse model (capped by max_sparse_points) and, with voxel_size > 0, the
-// voxel grid. Every file is written through
+// tracks (the points and tracks to unnamed scratch files in the output
+// folder), so that memory holds only a window of keyframes, the small
+// per-keyframe cameras, the sparse model (capped by max_sparse_points) and,
+// with voxel_size > 0, the voxel grid. Every file is written through
 // WriteFileAtomically and every folder (sparse/0, mvs) is assembled under a
 // temporary name and renamed when complete, so a crash never leaves a model
 // that looks valid but is half written.
