@@ -22,6 +22,7 @@ packages=(
   libtorch-dev nlohmann-json3-dev libcli11-dev libzip-dev libpng-dev libjpeg-dev libssl-dev libicu-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   colmap python3-open3d
+  ffmpeg
 )
 
 sudo_cmd=()

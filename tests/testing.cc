@@ -4,9 +4,11 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 namespace vggt_slam::testing {
 namespace fs = std::filesystem;
@@ -47,7 +49,7 @@ fs::path MakeTempDir(const std::string& label) {
 
 namespace {
 std::string Slurp(const fs::path& path) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   std::stringstream buffer;
   buffer << in.rdbuf();
   return buffer.str();
@@ -65,6 +67,58 @@ CommandResult RunCommand(const std::string& command) {
   result.err = Slurp(dir / "err");
   fs::remove_all(dir);
   return result;
+}
+
+bool HaveFfmpeg() {
+  static const bool have = RunCommand("ffmpeg -version").exit_code == 0;
+  return have;
+}
+
+void MakeSevenScenesVideo(const fs::path& video,
+                          int first,
+                          int step,
+                          int count,
+                          double fps,
+                          int width,
+                          int height) {
+  // ffmpeg reads an image sequence by a counter pattern: links 0000.jpg, ...
+  const fs::path frames = MakeTempDir("video_frames");
+  for (int i = 0; i < count; ++i) {
+    char source[64];
+    char link[32];
+    std::snprintf(
+        source, sizeof(source), "frame-%06d.color.jpg", first + i * step);
+    std::snprintf(link, sizeof(link), "%04d.jpg", i);
+    fs::create_symlink(SharedPath("data/sevenscenes_redkitchen") / source,
+                       frames / link);
+  }
+  std::ostringstream command;
+  command << "ffmpeg -nostdin -loglevel error -y -framerate " << fps << " -i '"
+          << (frames / "%04d.jpg").string() << "'";
+  if (width > 0) command << " -vf scale=" << width << ":" << height;
+  command << " -c:v mjpeg -q:v 3 '" << video.string() << "'";
+  const CommandResult result = RunCommand(command.str());
+  fs::remove_all(frames);
+  if (result.exit_code != 0) {
+    throw std::runtime_error(command.str() + " failed: " + result.err);
+  }
+}
+
+const fs::path& SmallSevenScenesVideo() {
+  static const fs::path video = [] {
+    const fs::path path = MakeTempDir("small_video") / "small.avi";
+    MakeSevenScenesVideo(path, 0, 5, kSmallVideoFrames, kSmallVideoFps, 64, 48);
+    return path;
+  }();
+  return video;
+}
+
+void WriteTruncatedCopy(const fs::path& from,
+                        const fs::path& to,
+                        double fraction) {
+  const std::string bytes = Slurp(from);
+  std::ofstream(to, std::ios::binary)
+      << bytes.substr(0, static_cast<size_t>(bytes.size() * fraction));
 }
 
 }  // namespace vggt_slam::testing

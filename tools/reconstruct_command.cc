@@ -1,6 +1,6 @@
-// vggt-slam reconstruct: a folder of images in, a globally consistent
-// reconstruction out (COLMAP model, dense PLY, trajectory, report). See
-// docs/cli.md and docs/pipeline.md.
+// vggt-slam reconstruct: a folder of images or a video in, a globally
+// consistent reconstruction out (COLMAP model, dense PLY, trajectory, report).
+// See docs/cli.md and docs/pipeline.md.
 #include <array>
 #include <iostream>
 #include <optional>
@@ -19,10 +19,11 @@
 namespace vggt_slam::cli {
 
 int RunReconstruct(int argc, char** argv) {
-  auto app = MakeApp("reconstruct",
-                     "Reconstruct a folder of images: keyframes, VGGT submaps, "
-                     "SL(4) factor graph, loop closures; writes a COLMAP "
-                     "model, a dense PLY, a TUM trajectory and report.json");
+  auto app = MakeApp(
+      "reconstruct",
+      "Reconstruct a folder of images or a video: keyframes, VGGT submaps, "
+      "SL(4) factor graph, loop closures; writes a COLMAP "
+      "model, a dense PLY, a TUM trajectory and report.json");
   // Every flag writes into `options` (defaults from the library);
   // --options_from, defined first, is applied first, so the flags given
   // beside it override what it loads.
@@ -50,7 +51,16 @@ int RunReconstruct(int argc, char** argv) {
   app->add_option("--image_path",
                   options.image_path,
                   "Folder of images (sorted by the last number in the name), "
-                  "or a TUM dataset folder with rgb.txt [required]");
+                  "or a TUM dataset folder with rgb.txt [this or "
+                  "--video_path required]");
+  app->add_option("--video_path",
+                  options.video_path,
+                  "Video file (mp4, avi, mov, mkv) instead of --image_path; "
+                  "keyframes are written to OUT/frames/frame_NNNNNN.png");
+  app->add_option("--video_fps_stride",
+                  options.input.video_fps_stride,
+                  "Use every N-th frame of --video_path")
+      ->check(CLI::PositiveNumber);
   app->add_option("--output_path",
                   options.output_path,
                   "Output folder: sparse/0, dense/points.ply, "
@@ -129,8 +139,8 @@ int RunReconstruct(int argc, char** argv) {
   AddAlignmentFlag(*app, &options.backend);
   app->add_option("--max_image_count",
                   options.input.max_image_count,
-                  "Use at most this many images, after --image_stride (0: "
-                  "all)")
+                  "Use at most this many images (video frames), after the "
+                  "stride (0: all)")
       ->check(CLI::NonNegativeNumber);
   app->add_option(
          "--image_stride", options.input.image_stride, "Use every N-th image")
@@ -195,6 +205,11 @@ int RunReconstruct(int argc, char** argv) {
       "none or vggt (testing)")
       ->group(testing_group);
   app->add_option("--sim_seed", options.sim.seed, "Noise seed (testing)")
+      ->group(testing_group);
+  app->add_option("--sim_video_frame_step",
+                  options.sim.video_frame_step,
+                  "Video frame N is dataset frame N*step (a video made from "
+                  "the dataset; testing)")
       ->group(testing_group);
   if (int rc = Parse(*app, argc, argv); rc >= 0) return rc;
   std::string why;

@@ -937,5 +937,220 @@ TEST(ReconstructCommandTest, DeviceCudaRunsOnAGpuOrIsAnError) {
   }
 }
 
+// Issue 16 item 3: --video_path. The videos are made by ffmpeg at test time
+// from 7-Scenes colour frames 0, 3, 6, ... (MJPEG, full size); without
+// ffmpeg these tests are skipped. The simulator cannot match video frames by
+// file name, so --sim_video_frame_step 3 tells it that video frame N is
+// dataset frame 3N: keyframes are still chosen from the video's own decoded
+// pixels, only the predictions come from the dataset's truth.
+constexpr int kVideoStep = 3;
+constexpr int kVideoFrames = 120;
+constexpr double kVideoFps = 15.0;
+
+const fs::path& SevenScenesVideo() {
+  static const fs::path video = [] {
+    const fs::path path =
+        testing::MakeTempDir("reconstruct_video") / "kitchen.avi";
+    testing::MakeSevenScenesVideo(path, 0, kVideoStep, kVideoFrames, kVideoFps);
+    return path;
+  }();
+  return video;
+}
+
+std::string VideoRun(const fs::path& video, const fs::path& out) {
+  return "reconstruct --video_path " + Quoted(video) + " --output_path " +
+         Quoted(out) + SimPredictor("none") + " --sim_video_frame_step " +
+         std::to_string(kVideoStep) + " --submap_size 3 --output_type TXT";
+}
+
+// The video's frame index of a "frame_NNNNNN.png" name.
+int VideoIndexOf(const std::string& name) {
+  EXPECT_EQ(name.rfind("frame_", 0), 0u) << name;
+  return std::stoi(name.substr(6, 6));
+}
+
+// The image names of a TXT model's images.txt, in its order.
+std::vector<std::string> ModelImageNames(const fs::path& sparse) {
+  std::ifstream in(sparse / "images.txt");
+  std::vector<std::string> names;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream fields(line);
+    std::string field;
+    for (int i = 0; i < 10; ++i) fields >> field;
+    names.push_back(field);
+    std::getline(in, line);  // the point observations
+  }
+  return names;
+}
+
+// The 7-Scenes truth at the video's times: video frame N at N / fps.
+fs::path VideoGroundTruth(const fs::path& folder) {
+  const Trajectory all = GroundTruth();
+  Trajectory truth;
+  for (int n = 0; n < kVideoFrames; ++n) {
+    const auto it = std::find(all.timestamps_s.begin(),
+                              all.timestamps_s.end(),
+                              static_cast<double>(n * kVideoStep));
+    truth.timestamps_s.push_back(n / kVideoFps);
+    truth.world_from_cam.push_back(
+        all.world_from_cam[it - all.timestamps_s.begin()]);
+  }
+  const fs::path path = folder / "video_truth_tum.txt";
+  WriteTumTrajectory(path, truth);
+  return path;
+}
+
+double VideoAte(const fs::path& out) {
+  const testing::CommandResult result =
+      Cli("evaluate --groundtruth_path " + Quoted(VideoGroundTruth(out)) +
+          " --groundtruth_format tum --format tum --estimate_path " +
+          Quoted(out / "trajectory_tum.txt") +
+          " --alignment sim3 --output_path " + Quoted(out / "ate.json"));
+  EXPECT_EQ(result.exit_code, 0) << result.err;
+  return ReadJson(out / "ate.json")["rmse"].get<double>();
+}
+
+TEST(ReconstructCommandTest, VideoKeyframesAreNamedByIndexAndTime) {
+  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  const fs::path out = testing::MakeTempDir("reconstruct_video_out");
+  const testing::CommandResult run =
+      Cli(VideoRun(SevenScenesVideo(), out) + " --video_fps_stride 2");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json report = ReadJson(out / "report.json");
+  EXPECT_EQ(report["input"]["kind"], "video");
+  EXPECT_EQ(report["input"]["announced_frames"], kVideoFrames);
+  EXPECT_EQ(report["input"]["ended_early"], false);
+  EXPECT_EQ(report["options"]["input"]["video_fps_stride"], 2);
+  EXPECT_EQ(report["counts"]["images"], kVideoFrames / 2);
+  const int keyframes = report["counts"]["keyframes"].get<int>();
+  EXPECT_GE(keyframes, 6);
+  // Every keyframe is a kept (even) video frame, written once as a PNG under
+  // OUT/frames; no other frame is written.
+  const std::vector<std::string> names = ModelImageNames(out / "sparse" / "0");
+  ASSERT_EQ(static_cast<int>(names.size()), keyframes);
+  std::set<std::string> written;
+  for (const auto& entry : fs::directory_iterator(out / "frames")) {
+    written.insert(entry.path().filename().string());
+  }
+  EXPECT_EQ(written, std::set<std::string>(names.begin(), names.end()));
+  const Trajectory trajectory = ReadTumTrajectory(out / "trajectory_tum.txt");
+  ASSERT_EQ(static_cast<int>(trajectory.size()), keyframes);
+  std::set<double> stamps;
+  for (const std::string& name : names) {
+    EXPECT_EQ(VideoIndexOf(name) % 2, 0) << name;
+    stamps.insert(VideoIndexOf(name) / kVideoFps);
+  }
+  for (double stamp : trajectory.timestamps_s) {
+    const auto nearest = stamps.lower_bound(stamp - 1e-4);
+    ASSERT_NE(nearest, stamps.end()) << stamp;
+    EXPECT_NEAR(*nearest, stamp, 1e-4);
+  }
+  // Noise-free predictions of the right dataset frames: exact.
+  EXPECT_LT(VideoAte(out), 1e-3);
+}
+
+// A video cut at 60 % of its bytes: one warning line naming the last good
+// frame, every output written, and keyframes only from before the cut.
+TEST(ReconstructCommandTest,
+     TruncatedVideoIsReconstructedUpToTheLastGoodFrame) {
+  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  const fs::path folder = testing::MakeTempDir("reconstruct_video_cut");
+  const fs::path cut = folder / "cut.avi";
+  testing::WriteTruncatedCopy(SevenScenesVideo(), cut, 0.6);
+  const fs::path out = folder / "out";
+  const testing::CommandResult run = Cli(VideoRun(cut, out) + " --quiet");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  EXPECT_EQ(CountLines(run.err), 1) << run.err;
+  EXPECT_EQ(
+      run.err.rfind("warning: " + cut.string() + " ends early: frame ", 0), 0u)
+      << run.err;
+  const json report = ReadJson(out / "report.json");
+  const json& input = report["input"];
+  EXPECT_EQ(input["ended_early"], true);
+  const int last_good = input["last_good_frame"].get<int>();
+  EXPECT_GT(last_good, kVideoFrames / 3);
+  EXPECT_LT(last_good, kVideoFrames * 6 / 10);
+  EXPECT_NE(run.err.find("used frames 0-" + std::to_string(last_good)),
+            std::string::npos)
+      << run.err;
+  EXPECT_EQ(input["warning"].get<std::string>() + "\n",
+            run.err.substr(std::string("warning: ").size()));
+  for (const char* file :
+       {"trajectory_tum.txt", "sparse/0/images.txt", "dense/points.ply"}) {
+    EXPECT_TRUE(fs::exists(out / file)) << file;
+  }
+  const std::vector<std::string> names = ModelImageNames(out / "sparse" / "0");
+  EXPECT_EQ(static_cast<int>(names.size()),
+            report["counts"]["keyframes"].get<int>());
+  for (const std::string& name : names) {
+    EXPECT_LE(VideoIndexOf(name), last_good) << name;
+  }
+  EXPECT_LT(VideoAte(out), 1e-3);
+}
+
+// An interrupted video run (its last cached submaps gone) resumes by
+// decoding its way to the last cached keyframe, to the same result.
+TEST(ReconstructCommandTest, VideoRunResumesToTheUninterruptedResult) {
+  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  const fs::path out = testing::MakeTempDir("reconstruct_video_resume");
+  const std::string run = VideoRun(SevenScenesVideo(), out) + " --quiet";
+  ASSERT_EQ(Cli(run).exit_code, 0);
+  const int num_submaps =
+      ReadJson(out / "report.json")["counts"]["submaps"].get<int>();
+  ASSERT_GE(num_submaps, 4);
+  std::map<std::string, std::string> reference;
+  for (const char* file : {"trajectory_tum.txt", "sparse/0/images.txt"}) {
+    reference[file] = Slurp(out / file);
+  }
+  fs::remove(out / "report.json");
+  for (int k = num_submaps / 2; k < num_submaps; ++k) {
+    fs::remove(CachedSubmap(out, k));
+  }
+  const testing::CommandResult resumed = Cli(run + " --resume 1");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_EQ(ReadJson(out / "report.json")["counts"]["resumed_submaps"],
+            num_submaps / 2);
+  for (const auto& [file, bytes] : reference) {
+    EXPECT_EQ(Slurp(out / file), bytes) << file;
+  }
+  // Another video in its place is refused.
+  const fs::path other = out.parent_path() / (out.filename().string() + ".avi");
+  testing::WriteTruncatedCopy(SevenScenesVideo(), other, 0.9);
+  const testing::CommandResult refused =
+      Cli(VideoRun(other, out) + " --quiet --resume 1");
+  EXPECT_EQ(refused.exit_code, 1) << refused.err;
+  EXPECT_EQ(CountLines(refused.err), 1) << refused.err;
+}
+
+TEST(ReconstructCommandTest, BadVideoInputsAreOneLineErrors) {
+  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  const fs::path folder = testing::MakeTempDir("reconstruct_video_bad");
+  std::ofstream(folder / "noise.mp4") << std::string(10000, 'x');
+  ExpectOneLineError(
+      Cli(VideoRun(folder / "noise.mp4", folder / "out1") + " --quiet"),
+      (folder / "noise.mp4").string());
+  ExpectOneLineError(
+      Cli(VideoRun(folder / "missing.mp4", folder / "out2") + " --quiet"),
+      (folder / "missing.mp4").string());
+  EXPECT_FALSE(fs::exists(folder / "out1" / "report.json"));
+  // Exactly one input, and each stride with its own input: usage errors.
+  const fs::path images = ColourFolder("reconstruct_video_both", 0, 4, 1);
+  for (const std::string& extra :
+       {" --image_path " + Quoted(images), std::string(" --image_stride 2")}) {
+    const testing::CommandResult both =
+        Cli(VideoRun(SevenScenesVideo(), folder / "out3") + extra);
+    EXPECT_EQ(both.exit_code, 2) << both.err;
+    EXPECT_EQ(CountLines(both.err), 1) << both.err;
+  }
+  const testing::CommandResult stride =
+      Cli("reconstruct --image_path " + Quoted(images) + " --output_path " +
+          Quoted(folder / "out4") + " --video_fps_stride 2");
+  EXPECT_EQ(stride.exit_code, 2) << stride.err;
+  EXPECT_NE(stride.err.find("--video_fps_stride"), std::string::npos)
+      << stride.err;
+}
+
 }  // namespace
 }  // namespace vggt_slam

@@ -48,6 +48,7 @@ vggt_slam_add_library(io
     network_grid.cc
     ply.cc
     image.cc
+    video.cc
   PUBLIC_DEPS
     vggt_slam::geometry
     vggt_slam::tensorio
@@ -56,6 +57,7 @@ vggt_slam_add_library(io
     opencv_core
     opencv_imgcodecs
     opencv_imgproc
+    opencv_videoio
     JPEG::JPEG
     OpenImageIO::OpenImageIO)
 
@@ -70,3 +72,4 @@ vggt_slam_add_test(io_export_test SOURCES export_test.cc DEPS vggt_slam::io LABE
 vggt_slam_add_test(io_network_grid_test SOURCES network_grid_test.cc DEPS vggt_slam::io LABELS unit)
 vggt_slam_add_test(io_ply_test SOURCES ply_test.cc DEPS vggt_slam::io LABELS unit)
 vggt_slam_add_test(io_image_test SOURCES image_test.cc DEPS vggt_slam::io LABELS unit)
+vggt_slam_add_test(io_video_test SOURCES video_test.cc DEPS vggt_slam::io LABELS unit)

@@ -6,6 +6,7 @@
 vggt_slam_add_library(pipeline
   SOURCES
     image_input.cc
+    frame_source.cc
     submap_assembler.cc
     cache.cc
     vggt_submap_predictor.cc
@@ -38,6 +39,8 @@ vggt_slam_add_library(pipeline
 
 vggt_slam_add_test(pipeline_image_input_test SOURCES image_input_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_frame_source_test SOURCES frame_source_test.cc
+  DEPS vggt_slam::pipeline vggt_slam::io LABELS unit)
 vggt_slam_add_test(pipeline_submap_assembler_test SOURCES submap_assembler_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
 vggt_slam_add_test(pipeline_cache_test SOURCES cache_test.cc

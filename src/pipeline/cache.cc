@@ -356,6 +356,7 @@ json RunFingerprint(const ReconstructOptions& options,
   // Where the run reads and writes, what only the exports use, and the
   // thread count may change between a run and its resumption.
   for (const char* key : {"image_path",
+                          "video_path",
                           "output_path",
                           "resume",
                           "exports",

@@ -104,6 +104,8 @@ bool ImageInputOptions::Check(std::string* why) const {
   // Named by their flags: these options come from the command line.
   VGGT_SLAM_CHECK_OPTION_NAMED(
       image_stride >= 1, "--image_stride", image_stride, ">= 1");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      video_fps_stride >= 1, "--video_fps_stride", video_fps_stride, ">= 1");
   VGGT_SLAM_CHECK_OPTION_NAMED(max_image_count >= 0,
                                "--max_image_count",
                                max_image_count,

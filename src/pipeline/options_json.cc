@@ -187,6 +187,7 @@ namespace vggt_slam {
 // the number of keys with the number of fields of each struct.
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ImageInputOptions,
                                                 image_stride,
+                                                video_fps_stride,
                                                 max_image_count)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(KeyframeSelectorOptions,
                                                 max_corners,
@@ -284,9 +285,11 @@ NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(SimPredictorOptions,
                                                 seed,
                                                 overlap_stride_px,
                                                 descriptor_position_scale_m,
-                                                descriptor_axis_scale)
+                                                descriptor_axis_scale,
+                                                video_frame_step)
 NLOHMANN_DEFINE_TYPE_NON_INTRUSIVE_WITH_DEFAULT(ReconstructOptions,
                                                 image_path,
+                                                video_path,
                                                 output_path,
                                                 input,
                                                 keyframes,

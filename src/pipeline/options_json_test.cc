@@ -95,7 +95,9 @@ ReconstructOptions NonDefaultReconstructOptions() {
   ReconstructOptions options;
   options.image_path = "/data/images";
   options.output_path = "/data/out";
+  options.video_path = "/data/walk.mp4";
   options.input.image_stride = 3;
+  options.input.video_fps_stride = 2;
   options.input.max_image_count = 40;
   options.keyframes.min_disparity_px = 33.5;
   options.keyframes.lk_epsilon = 0.02;
@@ -145,6 +147,8 @@ TEST(OptionsJsonTest, ReconstructOptionsRoundTrip) {
   EXPECT_EQ(ToJson(read), written);
   EXPECT_EQ(read.backend.alignment.seed, 18446744073709551557ull);
   EXPECT_EQ(read.image_path, "/data/images");
+  EXPECT_EQ(read.video_path, "/data/walk.mp4");
+  EXPECT_EQ(read.input.video_fps_stride, 2);
   EXPECT_EQ(read.sim.noise.preset, "vggt");
 }
 

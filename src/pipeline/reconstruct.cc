@@ -8,10 +8,12 @@
 #include <optional>
 #include <sstream>
 
+#include "frame_source.h"
 #include "keyframe_store.h"
 #include "loop_closer.h"
 #include "vggt_slam/backend/reconstruction.h"
 #include "vggt_slam/io/image.h"
+#include "vggt_slam/io/video.h"
 #include "vggt_slam/nn/precision.h"
 #include "vggt_slam/nn/preprocess.h"
 #include "vggt_slam/pipeline/keyframe_embeddings.h"
@@ -118,7 +120,7 @@ class Pipeline {
   KeyframeEmbeddings embeddings_;
   SubmapGraph graph_;
   SubmapAssembler<KeyframeImage> assembler_;
-  ImageInputList input_;
+  std::unique_ptr<FrameSource> source_;
   fs::path cache_dir_;
   KeyframeStore keyframes_;
   ReconstructResult result_;
@@ -128,17 +130,9 @@ class Pipeline {
 
 ReconstructResult Pipeline::Run() {
   const Timer total;
-  input_ = ListInputImages(options_.image_path, options_.input);
-  result_.num_listed = input_.num_listed;
-  result_.num_images = static_cast<int>(input_.images.size());
-  result_.num_non_images = input_.num_non_images;
-  LogInfo("reconstruct: " + std::to_string(input_.images.size()) +
-          " images in " + options_.image_path.string() +
-          (input_.from_rgb_txt ? " (rgb.txt)" : "") +
-          (input_.num_non_images > 0
-               ? ", " + std::to_string(input_.num_non_images) +
-                     " other files skipped"
-               : ""));
+  source_ = OpenFrameSource(options_);
+  source_->Summarize(&result_);
+  LogInfo("reconstruct: " + source_->Describe());
   LogInfo("reconstruct: predictor " + result_.predictor);
   if (semantic_ != nullptr) {
     LogInfo("reconstruct: keyframe embeddings " + result_.semantic.model);
@@ -152,7 +146,7 @@ ReconstructResult Pipeline::Run() {
 
   const int num_cached = options_.resume ? CountCachedSubmaps(cache_dir_) : 0;
   progress_ = std::make_unique<ProgressBar>(
-      "reconstruct", static_cast<long long>(input_.images.size()));
+      "reconstruct", static_cast<long long>(source_->num_expected()));
   int first_input = 0;
   if (num_cached > 0) {
     ReplayCache(num_cached);
@@ -162,20 +156,22 @@ ReconstructResult Pipeline::Run() {
     first_input = keyframes_.back().input_index;
   }
   ProcessInput(first_input);
+  source_->Summarize(&result_);
+  if (!result_.video.warning.empty()) LogWarning(result_.video.warning);
   if (auto last = assembler_.Finish()) ProcessSubmap(std::move(*last));
   progress_->Finish();
   if (keyframes_.size() < 2) {
     const int usable = result_.num_frames_read;
     if (usable < 2) {
       VGGT_SLAM_THROW_INPUT(
-          options_.image_path.string()
-          << ": " << usable << " usable image(s) of " << input_.images.size()
+          InputPath(options_).string()
+          << ": " << usable << " usable image(s) of " << result_.num_images
           << "; at least 2 are needed"
           << (result_.unreadable.empty()
                   ? ""
                   : " (unreadable: " + result_.unreadable.front() + ")"));
     }
-    VGGT_SLAM_THROW_INPUT(options_.image_path.string()
+    VGGT_SLAM_THROW_INPUT(InputPath(options_).string()
                           << ": the " << usable
                           << " images gave 1 keyframe (the camera does not "
                              "move by --min_disparity "
@@ -201,11 +197,9 @@ ReconstructResult Pipeline::Run() {
 }
 
 void Pipeline::PrepareOutput() {
-  std::vector<std::string> names;
-  for (const InputImage& image : input_.images) names.push_back(image.name);
   const nlohmann::json fingerprint =
       RunFingerprint(options_,
-                     names,
+                     source_->FingerprintNames(),
                      result_.provenance.model_files,
                      result_.predictor,
                      result_.retrieval,
@@ -247,20 +241,18 @@ void Pipeline::ReplayCache(int num_cached) {
     }
     for (size_t f = (k == 0 ? 0 : 1); f < frames.size(); ++f) {
       const CachedFrameInfo& info = record.frame_info[f];
-      if (info.input_index < 0 ||
-          info.input_index >= static_cast<int>(input_.images.size()) ||
-          input_.images[info.input_index].name != frames[f].image_name ||
-          frames[f].keyframe_index != keyframes_.size()) {
+      const std::optional<InputImage> image =
+          source_->CachedFrame(info.input_index, frames[f]);
+      if (!image || frames[f].keyframe_index != keyframes_.size()) {
         VGGT_SLAM_THROW_INPUT(
             "cache file " << path.string() << " was made from other images ("
                           << frames[f].image_name
                           << "); start over with --overwrite 1");
       }
-      const InputImage& image = input_.images[info.input_index];
       keyframes_.Add({info.input_index,
-                      image.name,
-                      image.path,
-                      image.timestamp_s,
+                      image->name,
+                      image->path,
+                      image->timestamp_s,
                       info.original_width,
                       info.original_height});
     }
@@ -281,28 +273,29 @@ void Pipeline::ProcessInput(int first_input) {
   std::unique_ptr<KeyframeSelector> selector;
   int keyframe_width = 0;
   int keyframe_height = 0;
-  for (int i = first_input; i < static_cast<int>(input_.images.size()); ++i) {
-    const InputImage& input = input_.images[i];
-    Timer timer;
-    // Grey for tracking; colour is decoded for keyframes only.
-    ImageU8 image;
-    try {
-      image = ReadGrayImage(input.path);
-      if (image.width < kMinImageSidePx || image.height < kMinImageSidePx) {
-        VGGT_SLAM_THROW_INPUT("image " << input.path.string() << " is "
-                                       << image.width << "x" << image.height
-                                       << " px; at least " << kMinImageSidePx
-                                       << " px per side are needed");
-      }
-    } catch (const InputError& error) {
+  source_->Start(first_input);
+  SourceFrame input;
+  // Grey for tracking; colour is decoded for keyframes only.
+  for (Timer timer; source_->Next(&input); timer.Restart()) {
+    const int i = input.input_index;
+    const ImageU8& image = input.gray;
+    if (input.error.empty() &&
+        (image.width < kMinImageSidePx || image.height < kMinImageSidePx)) {
+      std::ostringstream error;
+      error << "image " << input.path.string() << " is " << image.width << "x"
+            << image.height << " px; at least " << kMinImageSidePx
+            << " px per side are needed";
+      input.error = error.str();
+    }
+    if (!input.error.empty()) {
       if (!keyframes_.empty() && i == keyframes_.back().input_index) {
         VGGT_SLAM_THROW_INPUT("cannot resume: the last cached keyframe "
                               << input.path.string()
-                              << " is unreadable now: " << error.what());
+                              << " is unreadable now: " << input.error);
       }
       result_.timings.image_reading_s += timer.ElapsedSeconds();
-      LogWarning("skipping " + input.path.string() + ": " + error.what());
-      result_.unreadable.push_back(input.path.string() + ": " + error.what());
+      LogWarning("skipping " + input.path.string() + ": " + input.error);
+      result_.unreadable.push_back(input.path.string() + ": " + input.error);
       progress_->Update(i + 1, StatusLine());
       continue;
     }
@@ -331,12 +324,16 @@ void Pipeline::ProcessInput(int first_input) {
       keyframe_height = image.height;
     }
     if (decision.is_keyframe) {
+      timer.Restart();
+      // A video frame's image file is written here.
+      const fs::path path = source_->ImageFile();
+      result_.timings.image_reading_s += timer.ElapsedSeconds();
       // A resumed run restarts on its last cached keyframe: the overlap
       // frame of the next submap, already in keyframes_.
       if (!resumed_keyframe) {
         keyframes_.Add({i,
                         input.name,
-                        input.path,
+                        path,
                         input.timestamp_s,
                         image.width,
                         image.height});
@@ -350,10 +347,10 @@ void Pipeline::ProcessInput(int first_input) {
       keyframe.keyframe_index = keyframes_.size() - 1;
       keyframe.input_index = i;
       keyframe.image_name = input.name;
-      keyframe.path = input.path;
+      keyframe.path = path;
       keyframe.timestamp_s = input.timestamp_s;
       timer.Restart();
-      keyframe.image = ReadImage(input.path);
+      keyframe.image = source_->Colour();
       result_.timings.image_reading_s += timer.ElapsedSeconds();
       if (auto submap = assembler_.Add(std::move(keyframe))) {
         ProcessSubmap(std::move(*submap));
@@ -594,8 +591,20 @@ const char* PredictorKindName(PredictorKind kind) {
 
 bool ReconstructOptions::Check(std::string* why) const {
   if (why != nullptr) why->clear();
+  VGGT_SLAM_CHECK_OPTION_NAMED(image_path.empty() != video_path.empty(),
+                               "--image_path or --video_path",
+                               image_path.empty() ? "neither" : "both",
+                               "exactly one given");
   VGGT_SLAM_CHECK_OPTION_NAMED(
-      !image_path.empty(), "--image_path", "nothing", "given");
+      video_path.empty() || input.image_stride == 1,
+      "--image_stride",
+      input.image_stride,
+      "1 with --video_path (its stride is --video_fps_stride)");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      !video_path.empty() || input.video_fps_stride == 1,
+      "--video_fps_stride",
+      input.video_fps_stride,
+      "1 without --video_path");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       !output_path.empty(), "--output_path", "nothing", "given");
   // Its rules name the flags already.
@@ -645,11 +654,14 @@ ReconstructResult Reconstruct(const ReconstructOptions& options,
                               const RecordedModels* recorded) {
   std::string why;
   if (!options.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
-  // Cheap input checks first, so that a bad folder fails before a network
-  // loads for minutes.
-  const ImageInputList input =
-      ListInputImages(options.image_path, options.input);
-  if (input.images.size() < 2) {
+  // Cheap input checks first, so that a bad folder or video fails before a
+  // network loads for minutes.
+  if (!options.video_path.empty()) {
+    // Throws unless the video opens and its first frame decodes.
+    const VideoReader video(options.video_path);
+  } else if (const ImageInputList input =
+                 ListInputImages(options.image_path, options.input);
+             input.images.size() < 2) {
     VGGT_SLAM_THROW_INPUT(options.image_path.string()
                           << ": " << input.images.size() << " image(s) ("
                           << input.images.front().path.string()

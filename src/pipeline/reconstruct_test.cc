@@ -97,8 +97,24 @@ TEST(ReconstructOptions, CheckRejectionsNameTheOption) {
   const Case cases[] = {
       {"--image_path", [](ReconstructOptions* o) { o->image_path.clear(); }},
       {"--output_path", [](ReconstructOptions* o) { o->output_path.clear(); }},
+      {"--image_path or --video_path must be exactly one given (got both)",
+       [](ReconstructOptions* o) { o->video_path = "walk.mp4"; }},
       {"--image_stride",
        [](ReconstructOptions* o) { o->input.image_stride = 0; }},
+      {"--image_stride",
+       [](ReconstructOptions* o) {
+         o->image_path.clear();
+         o->video_path = "walk.mp4";
+         o->input.image_stride = 2;
+       }},
+      {"--video_fps_stride",
+       [](ReconstructOptions* o) { o->input.video_fps_stride = 2; }},
+      {"--video_fps_stride",
+       [](ReconstructOptions* o) {
+         o->image_path.clear();
+         o->video_path = "walk.mp4";
+         o->input.video_fps_stride = 0;
+       }},
       {"--max_image_count",
        [](ReconstructOptions* o) { o->input.max_image_count = -1; }},
       {"conf_threshold_percent",
@@ -138,6 +154,11 @@ TEST(ReconstructOptions, CheckRejectionsNameTheOption) {
   options.predictor = PredictorKind::kSim;
   options.sim.dataset_path = "dataset";
   std::string why;
+  EXPECT_TRUE(options.Check(&why)) << why;
+  // A video with its own stride instead of the folder.
+  options.image_path.clear();
+  options.video_path = "walk.mp4";
+  options.input.video_fps_stride = 3;
   EXPECT_TRUE(options.Check(&why)) << why;
   // Reconstruct and RunReconstruction refuse bad options before anything.
   options.submap_size = 0;

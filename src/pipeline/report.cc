@@ -57,6 +57,24 @@ json TimingsJson(const StageTimings& timings, int num_keyframes) {
   return {{"total_s", total}, {"per_keyframe_s", per_keyframe}};
 }
 
+// What was read: the folder, or the video and where it ended.
+json InputJson(const ReconstructOptions& options,
+               const ReconstructResult& result) {
+  const VideoSummary& video = result.video;
+  if (video.path.empty()) {
+    return {{"kind", "images"}, {"path", options.image_path.string()}};
+  }
+  return {{"kind", "video"},
+          {"path", video.path.string()},
+          {"fps", video.fps},
+          {"announced_frames", video.announced_frames},
+          {"frames_decoded", video.frames_decoded},
+          {"ended_early", video.ended_early},
+          {"last_good_frame", video.last_good_frame},
+          {"last_good_timestamp_s", video.last_good_timestamp_s},
+          {"warning", video.warning}};
+}
+
 }  // namespace
 
 std::string SubmapLogLine(const SubmapSummary& summary,
@@ -145,6 +163,7 @@ std::string ReconstructReportJson(const ReconstructOptions& options,
                   {"model_id", result.semantic.model_id},
                   {"embeddings", result.semantic.num_embeddings},
                   {"path", result.semantic.path.string()}}},
+      {"input", InputJson(options, result)},
       {"counts",
        {{"images_listed", result.num_listed},
         {"images", result.num_images},

@@ -278,6 +278,36 @@ TEST(Report, CountsAndMemory) {
   EXPECT_EQ(report.at("outputs").at("points3D"), 5000);
 }
 
+TEST(Report, InputNamesTheFolderOrTheVideoAndWhereItEnded) {
+  ReconstructResult result = HandResult();
+  ReconstructOptions options = SimOptions();
+  options.image_path = "/data/images";
+  EXPECT_EQ(json::parse(ReconstructReportJson(options, result)).at("input"),
+            json({{"kind", "images"}, {"path", "/data/images"}}));
+  options.image_path.clear();
+  options.video_path = "/data/walk.mp4";
+  VideoSummary& video = result.video;
+  video.path = options.video_path;
+  video.fps = 30.0;
+  video.announced_frames = 300;
+  video.frames_decoded = 212;
+  video.ended_early = true;
+  video.last_good_frame = 211;
+  video.last_good_timestamp_s = 7.033;
+  video.warning = "/data/walk.mp4 ends early: frame 212 ...";
+  const json input =
+      json::parse(ReconstructReportJson(options, result)).at("input");
+  EXPECT_EQ(input.at("kind"), "video");
+  EXPECT_EQ(input.at("path"), "/data/walk.mp4");
+  EXPECT_EQ(input.at("fps"), 30.0);
+  EXPECT_EQ(input.at("announced_frames"), 300);
+  EXPECT_EQ(input.at("frames_decoded"), 212);
+  EXPECT_EQ(input.at("ended_early"), true);
+  EXPECT_EQ(input.at("last_good_frame"), 211);
+  EXPECT_EQ(input.at("last_good_timestamp_s"), 7.033);
+  EXPECT_EQ(input.at("warning"), video.warning);
+}
+
 TEST(Report, TimingsPerKeyframeAreTotalsOverKeyframes) {
   const ReconstructResult result = HandResult();
   const json timings =

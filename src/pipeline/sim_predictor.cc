@@ -1,9 +1,11 @@
 #include "vggt_slam/pipeline/sim_predictor.h"
 
+#include <optional>
 #include <sstream>
 
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/options.h"
+#include "vggt_slam/util/string.h"
 #include "vggt_slam/util/timer.h"
 
 namespace vggt_slam {
@@ -17,6 +19,8 @@ bool SimPredictorOptions::Check(std::string* why) const {
       descriptor_position_scale_m > 0.0, descriptor_position_scale_m, "> 0");
   VGGT_SLAM_CHECK_OPTION(
       descriptor_axis_scale > 0.0, descriptor_axis_scale, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      video_frame_step >= 0, video_frame_step, ">= 0 (0: match by file name)");
   return true;
 }
 
@@ -56,6 +60,20 @@ std::string SimSubmapPredictor::Describe() const {
 }
 
 int SimSubmapPredictor::SequenceFrame(const KeyframeImage& frame) const {
+  if (options_.video_frame_step > 0) {
+    const std::optional<double> video_index =
+        LastNumberInName(frame.image_name);
+    const double index = video_index.value_or(-1.0) * options_.video_frame_step;
+    if (index < 0.0 || index >= static_cast<double>(sequence_->size())) {
+      VGGT_SLAM_THROW_INPUT("simulated predictor: video frame "
+                            << frame.image_name << " times video_frame_step "
+                            << options_.video_frame_step
+                            << " is not a frame of the dataset "
+                            << options_.dataset_path.string() << " ("
+                            << sequence_->size() << " frames)");
+    }
+    return static_cast<int>(index);
+  }
   const auto found = frame_by_file_name_.find(frame.path.filename().string());
   if (found == frame_by_file_name_.end()) {
     VGGT_SLAM_THROW_INPUT("simulated predictor: image "

@@ -214,6 +214,25 @@ TEST(SimPredictor, UnknownImageIsAnInputErrorNamingIt) {
   EXPECT_THROW(predictor.MatchScore(first, stranger, nullptr), InputError);
 }
 
+// A video made from every 3rd dataset frame: its frame N is dataset frame 3N.
+TEST(SimPredictor, VideoFramesMapToDatasetFramesByIndexAndStep) {
+  SimPredictorOptions options = NoiseFree();
+  options.video_frame_step = 3;
+  SimSubmapPredictor predictor(options);
+  KeyframeImage frame;
+  frame.image_name = "frame_000007.png";
+  frame.path = "/out/frames/frame_000007.png";
+  EXPECT_EQ(predictor.SequenceFrame(frame), 21);
+  frame.image_name = "frame_000200.png";  // dataset frame 600 of 400
+  EXPECT_TRUE(testing::Contains(
+      testing::InputErrorOf([&] { predictor.SequenceFrame(frame); }),
+      "frame_000200.png"));
+  options.video_frame_step = -1;
+  std::string why;
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_NE(why.find("video_frame_step"), std::string::npos) << why;
+}
+
 TEST(SimPredictor, MatchScoreIsASymmetricOverlap) {
   SimSubmapPredictor predictor(NoiseFree());
   const KeyframeImage a = Keyframe(0, 0);

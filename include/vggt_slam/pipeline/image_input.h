@@ -23,7 +23,10 @@ namespace vggt_slam {
 struct ImageInputOptions {
   // Use every image_stride-th image of the sorted list (1: all).
   int image_stride = 1;
-  // Keep at most this many images after the stride (0: no limit).
+  // Of a video (--video_path), use every video_fps_stride-th frame (1: all).
+  int video_fps_stride = 1;
+  // Keep at most this many images (video frames) after the stride (0: no
+  // limit).
   int max_image_count = 0;
 
   bool Check(std::string* why) const;

@@ -51,11 +51,13 @@ PredictorKind ParsePredictorKind(const std::string& name);
 const char* PredictorKindName(PredictorKind kind);
 
 struct ReconstructOptions {
-  // Input folder (images, or a TUM dataset folder with rgb.txt).
+  // Input folder (images, or a TUM dataset folder with rgb.txt); or:
   std::filesystem::path image_path;
+  // Input video (mp4, avi, mov, mkv; io/video.h). Exactly one of the two.
+  std::filesystem::path video_path;
   // Output folder (sparse/0, dense/points.ply, trajectory, report, cache).
   std::filesystem::path output_path;
-  // --image_stride, --max_image_count.
+  // --image_stride, --video_fps_stride, --max_image_count.
   ImageInputOptions input;
   // Keyframe selection (METHOD.md §2; --min_disparity).
   KeyframeSelectorOptions keyframes;
@@ -165,14 +167,30 @@ struct SemanticSummary {
   std::filesystem::path path;  // the embeddings file
 };
 
+// A --video_path input, as read (report.json "input").
+struct VideoSummary {
+  std::filesystem::path path;  // empty: the input was images
+  double fps = 0.0;            // the container's; 0: none given
+  int announced_frames = 0;    // the container's frame count; 0: none given
+  int frames_decoded = 0;      // handed out by the reader, before the stride
+  // The video stopped before its announced frame count (truncated or
+  // corrupt): everything up to last_good_frame was used.
+  bool ended_early = false;
+  int last_good_frame = -1;  // index in the video
+  double last_good_timestamp_s = 0.0;
+  std::string warning;  // the one line logged when it ended early
+};
+
 struct ReconstructResult {
   std::string predictor;  // Describe() of the predictor
   std::string retrieval;  // of the descriptor extractor, or why it is off
   SemanticSummary semantic;
   RunProvenance provenance;
-  int num_listed = 0;  // images found before stride and count limit
-  int num_images = 0;  // images to read
+  // Images found (video: frames decoded) before stride and count limit.
+  int num_listed = 0;
+  int num_images = 0;  // images to read (video: frames kept)
   int num_non_images = 0;
+  VideoSummary video;
   std::vector<std::string> unreadable;  // "file: reason"
   int num_frames_read = 0;              // decoded successfully (this run)
   int num_keyframes = 0;

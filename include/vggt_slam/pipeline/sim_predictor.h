@@ -42,6 +42,11 @@ struct SimPredictorOptions {
   double descriptor_position_scale_m = 0.5;
   // Descriptor: weight of the optical axis (unit of its chord length).
   double descriptor_axis_scale = 1.0;
+  // For a video made from the dataset's colour frames (--video_path): frame
+  // N of the video ("frame_NNNNNN.png") is the dataset's frame
+  // N * video_frame_step, in the dataset's order. 0: input images are
+  // matched to the dataset by file name.
+  int video_frame_step = 0;
 
   bool Check(std::string* why) const;
 };
@@ -54,7 +59,8 @@ class SimSubmapPredictor : public SubmapPredictor {
 
   std::string Describe() const override;
   // Throws InputError naming the image when a frame is not one of the
-  // dataset's colour images (matched by file name).
+  // dataset's colour images (matched by file name, or by video frame index
+  // with video_frame_step).
   SubmapPrediction PredictSubmap(
       const std::vector<const KeyframeImage*>& frames,
       int submap_index,
@@ -70,7 +76,8 @@ class SimSubmapPredictor : public SubmapPredictor {
 
   const SimPredictorOptions& options() const { return options_; }
   const SimSequence& sequence() const { return *sequence_; }
-  // The sequence frame of an input image (matched by file name).
+  // The sequence frame of an input image (matched by file name, or by
+  // video frame index).
   int SequenceFrame(const KeyframeImage& frame) const;
 
  private:

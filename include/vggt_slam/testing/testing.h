@@ -37,6 +37,35 @@ struct CommandResult {
 };
 CommandResult RunCommand(const std::string& command);
 
+// Whether the ffmpeg command-line tool runs (the video tests make their
+// videos with it at test time; none is committed).
+bool HaveFfmpeg();
+
+// Encodes `count` 7-Scenes colour frames (SharedPath's redkitchen frames
+// first, first + step, ...) into `video` with ffmpeg at `fps`, scaled to
+// width x height (0: as they are), as MJPEG: every frame is coded on its
+// own, so a copy cut short keeps a decodable prefix. The extension of
+// `video` picks the container (.avi). Throws std::runtime_error when
+// ffmpeg fails.
+void MakeSevenScenesVideo(const std::filesystem::path& video,
+                          int first,
+                          int step,
+                          int count,
+                          double fps,
+                          int width = 0,
+                          int height = 0);
+
+// A 64x48 px MJPEG .avi of kSmallVideoFrames 7-Scenes frames (0, 5, ...,
+// 95) at kSmallVideoFps, made by MakeSevenScenesVideo once per process.
+constexpr int kSmallVideoFrames = 20;
+constexpr double kSmallVideoFps = 15.0;
+const std::filesystem::path& SmallSevenScenesVideo();
+
+// Writes the first `fraction` (0 to 1) of the bytes of `from` to `to`.
+void WriteTruncatedCopy(const std::filesystem::path& from,
+                        const std::filesystem::path& to,
+                        double fraction);
+
 // What the InputError thrown by `call` says; "" when it throws none.
 template <class Call>
 std::string InputErrorOf(Call call) {
