@@ -113,6 +113,35 @@ TEST(VideoReaderTest, TruncatedFileEndsEarlyWithExactFramesBeforeTheCut) {
   EXPECT_NEAR(video.timestamp_s(), frames.back().timestamp_s, 1e-12);
 }
 
+// H.264 in mp4 with the index first (+faststart), so that a cut copy still
+// opens: every frame with its time, and a cut copy ends early.
+TEST(VideoReaderTest, H264Mp4IsReadAndACutCopyEndsEarly) {
+  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  const fs::path dir = testing::MakeTempDir("video_mp4");
+  const fs::path mp4 = dir / "small.mp4";
+  const testing::CommandResult encoded = testing::RunCommand(
+      "ffmpeg -nostdin -loglevel error -y -i '" +
+      testing::SmallSevenScenesVideo().string() +
+      "' -c:v libx264 -pix_fmt yuv420p -movflags +faststart '" + mp4.string() +
+      "'");
+  if (encoded.exit_code != 0) {
+    GTEST_SKIP() << "this ffmpeg cannot encode H.264: " << encoded.err;
+  }
+  VideoReader video(mp4);
+  const std::vector<Frame> frames = ReadAll(video);
+  ASSERT_EQ(static_cast<int>(frames.size()), kFrames);
+  for (int i = 0; i < kFrames; ++i) {
+    EXPECT_NEAR(frames[i].timestamp_s, i / kFps, 1e-3) << i;
+  }
+  EXPECT_FALSE(video.ended_early());
+  testing::WriteTruncatedCopy(mp4, dir / "cut.mp4", 0.6);
+  VideoReader cut(dir / "cut.mp4");
+  const std::vector<Frame> before_cut = ReadAll(cut);
+  EXPECT_TRUE(cut.ended_early());
+  EXPECT_GE(before_cut.size(), 1u);
+  EXPECT_LT(before_cut.size(), static_cast<size_t>(kFrames));
+}
+
 TEST(VideoReaderTest, GarbageAndMissingFilesAreRefused) {
   if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
   const fs::path dir = testing::MakeTempDir("video_bad");
