@@ -23,6 +23,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   colmap python3-open3d
   slurmctld slurmd slurm-client util-linux
+  ffmpeg
 )
 
 sudo_cmd=()

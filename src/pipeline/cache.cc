@@ -400,6 +400,7 @@ json RunFingerprint(const ReconstructOptions& options,
   // counts, the read-ahead and the simulator's stand-in network time may
   // change between a run and its resumption.
   for (const char* key : {"image_path",
+                          "video_path",
                           "output_path",
                           "resume",
                           "prefetch_submaps",

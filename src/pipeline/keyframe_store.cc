@@ -8,10 +8,7 @@
 namespace vggt_slam {
 
 KeyframeImage KeyframeStore::Load(int index) const {
-  return LoadKeyframe(at(index), index);
-}
-
-KeyframeImage LoadKeyframe(const KeyframeInfo& info, int index) {
+  const KeyframeInfo& info = at(index);
   KeyframeImage keyframe;
   keyframe.keyframe_index = index;
   keyframe.input_index = info.input_index;

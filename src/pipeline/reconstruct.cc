@@ -13,11 +13,13 @@
 #include <thread>
 
 #include "bounded_queue.h"
+#include "frame_source.h"
 #include "keyframe_store.h"
 #include "loop_closer.h"
 #include "run_plan.h"
 #include "vggt_slam/backend/reconstruction.h"
 #include "vggt_slam/io/image.h"
+#include "vggt_slam/io/video.h"
 #include "vggt_slam/nn/precision.h"
 #include "vggt_slam/nn/preprocess.h"
 #include "vggt_slam/pipeline/keyframe_embeddings.h"
@@ -151,8 +153,12 @@ class Pipeline {
     std::vector<KeyframeInfo> new_keyframes;
     std::vector<KeyframeImage> frames;
   };
+  // `colour` decodes the keyframe's colour pixels when called (on the
+  // reading thread, before the next frame is read).
   using KeyframeCallback =
-      std::function<void(const KeyframeInfo& info, bool resumed)>;
+      std::function<void(const KeyframeInfo& info,
+                         bool resumed,
+                         const std::function<ImageU8()>& colour)>;
   // Decodes grey and selects keyframes from input `first_input` on, calling
   // `on_keyframe` for each (`resumed`: input `resumed_input`, the last cached
   // keyframe, seen again); `num_keyframes` were known before. Touches
@@ -196,7 +202,7 @@ class Pipeline {
   std::unique_ptr<KeyframeEmbedder> semantic_;  // null: no embeddings
   KeyframeEmbeddings embeddings_;
   SubmapGraph graph_;
-  ImageInputList input_;
+  std::unique_ptr<FrameSource> source_;
   fs::path cache_dir_;
   KeyframeStore keyframes_;
   RunPlan plan_;  // the later stages
@@ -243,23 +249,15 @@ ReconstructResult Pipeline::Run() {
 }
 
 void Pipeline::ListInput() {
-  input_ = ListInputImages(options_.image_path, options_.input);
-  result_.num_listed = input_.num_listed;
-  result_.num_images = static_cast<int>(input_.images.size());
-  result_.num_non_images = input_.num_non_images;
+  source_ = OpenFrameSource(options_);
+  source_->Summarize(&result_);
   const std::string stage =
       stage_.stage == ReconstructStage::kAll
           ? ""
           : std::string(" --stage ") + ReconstructStageName(stage_.stage) +
                 (stage_.shard.count > 1 ? " --shard " + stage_.shard.Name()
                                         : "");
-  LogInfo("reconstruct" + stage + ": " + std::to_string(input_.images.size()) +
-          " images in " + options_.image_path.string() +
-          (input_.from_rgb_txt ? " (rgb.txt)" : "") +
-          (input_.num_non_images > 0
-               ? ", " + std::to_string(input_.num_non_images) +
-                     " other files skipped"
-               : ""));
+  LogInfo("reconstruct" + stage + ": " + source_->Describe());
   LogInfo("reconstruct: predictor " + result_.predictor);
   if (semantic_ != nullptr) {
     LogInfo("reconstruct: keyframe embeddings " + result_.semantic.model);
@@ -274,7 +272,7 @@ void Pipeline::ListInput() {
 void Pipeline::StageAll() {
   const int num_cached = StartCache() ? CountCachedSubmaps(cache_dir_) : 0;
   progress_ = std::make_unique<ProgressBar>(
-      "reconstruct", static_cast<long long>(input_.images.size()));
+      "reconstruct", static_cast<long long>(source_->num_expected()));
   if (num_cached > 0) ReplayCache(num_cached);
   // The reading side (decoding, keyframe selection, the keyframes' colour)
   // runs ahead of the network side; keyframes_ belongs to the network side,
@@ -293,12 +291,17 @@ void Pipeline::StageAll() {
                     resumed_input,
                     num_known,
                     &tally,
-                    [&](const KeyframeInfo& info, bool resumed) {
-                      const int keyframe = resumed ? index - 1 : index++;
+                    [&](const KeyframeInfo& info,
+                        bool resumed,
+                        const std::function<ImageU8()>& colour) {
+                      KeyframeImage image;
+                      image.keyframe_index = resumed ? index - 1 : index++;
+                      image.input_index = info.input_index;
+                      image.image_name = info.name;
+                      image.path = info.path;
+                      image.timestamp_s = info.timestamp_s;
+                      image.image = colour();
                       if (!resumed) next.new_keyframes.push_back(info);
-                      const Timer timer;
-                      KeyframeImage image = LoadKeyframe(info, keyframe);
-                      tally.image_reading_s += timer.ElapsedSeconds();
                       if (auto frames = assembler.Add(std::move(image))) {
                         next.frames = std::move(*frames);
                         deliver(std::move(next));
@@ -327,6 +330,8 @@ void Pipeline::StageAll() {
                             tally.unreadable.end());
   result_.timings.image_reading_s += tally.image_reading_s;
   result_.timings.keyframe_selection_s += tally.keyframe_selection_s;
+  source_->Summarize(&result_);
+  if (!result_.video.warning.empty()) LogWarning(result_.video.warning);
   progress_->Finish();
   RequireTwoKeyframes();
   Conclude();
@@ -380,11 +385,18 @@ void Pipeline::StagePlan() {
     return;
   }
   progress_ = std::make_unique<ProgressBar>(
-      "plan", static_cast<long long>(input_.images.size()));
+      "plan", static_cast<long long>(source_->num_expected()));
   ReadingTally tally;
-  SelectKeyframes(0, -1, 0, &tally, [&](const KeyframeInfo& info, bool) {
-    keyframes_.Add(info);
-  });
+  SelectKeyframes(
+      0,
+      -1,
+      0,
+      &tally,
+      [&](const KeyframeInfo& info, bool, const std::function<ImageU8()>&) {
+        keyframes_.Add(info);
+      });
+  source_->Summarize(&result_);
+  if (!result_.video.warning.empty()) LogWarning(result_.video.warning);
   result_.num_frames_read = tally.num_frames_read;
   result_.unreadable = tally.unreadable;
   result_.timings.image_reading_s = tally.image_reading_s;
@@ -500,14 +512,14 @@ void Pipeline::RequireTwoKeyframes() const {
   const int usable = result_.num_frames_read;
   if (usable < 2) {
     VGGT_SLAM_THROW_INPUT(
-        options_.image_path.string()
-        << ": " << usable << " usable image(s) of " << input_.images.size()
+        InputPath(options_).string()
+        << ": " << usable << " usable image(s) of " << result_.num_images
         << "; at least 2 are needed"
         << (result_.unreadable.empty()
                 ? ""
                 : " (unreadable: " + result_.unreadable.front() + ")"));
   }
-  VGGT_SLAM_THROW_INPUT(options_.image_path.string()
+  VGGT_SLAM_THROW_INPUT(InputPath(options_).string()
                         << ": the " << usable
                         << " images gave 1 keyframe (the camera does not "
                            "move by --min_disparity "
@@ -551,10 +563,8 @@ bool Pipeline::ClaimShard(std::unique_ptr<ShardLock>* lock) {
 }
 
 nlohmann::json Pipeline::Fingerprint() const {
-  std::vector<std::string> names;
-  for (const InputImage& image : input_.images) names.push_back(image.name);
   return RunFingerprint(options_,
-                        names,
+                        source_->FingerprintNames(),
                         result_.provenance.model_files,
                         result_.predictor,
                         result_.retrieval,
@@ -620,20 +630,18 @@ void Pipeline::ReplayCache(int num_cached) {
     }
     for (size_t f = (k == 0 ? 0 : 1); f < frames.size(); ++f) {
       const CachedFrameInfo& info = record.frame_info[f];
-      if (info.input_index < 0 ||
-          info.input_index >= static_cast<int>(input_.images.size()) ||
-          input_.images[info.input_index].name != frames[f].image_name ||
-          frames[f].keyframe_index != keyframes_.size()) {
+      const std::optional<InputImage> image =
+          source_->CachedFrame(info.input_index, frames[f]);
+      if (!image || frames[f].keyframe_index != keyframes_.size()) {
         VGGT_SLAM_THROW_INPUT(
             "cache file " << path.string() << " was made from other images ("
                           << frames[f].image_name
                           << "); start over with --overwrite 1");
       }
-      const InputImage& image = input_.images[info.input_index];
       keyframes_.Add({info.input_index,
-                      image.name,
-                      image.path,
-                      image.timestamp_s,
+                      image->name,
+                      image->path,
+                      image->timestamp_s,
                       info.original_width,
                       info.original_height});
     }
@@ -660,29 +668,30 @@ void Pipeline::SelectKeyframes(int first_input,
   std::unique_ptr<KeyframeSelector> selector;
   int keyframe_width = 0;
   int keyframe_height = 0;
-  for (int i = first_input; i < static_cast<int>(input_.images.size()); ++i) {
-    const InputImage& input = input_.images[i];
+  source_->Start(first_input);
+  SourceFrame input;
+  // Grey for tracking; colour is decoded for keyframes only.
+  for (Timer timer; source_->Next(&input); timer.Restart()) {
+    const int i = input.input_index;
     const bool resumed_keyframe = i == resumed_input;
-    Timer timer;
-    // Grey for tracking; colour is decoded for keyframes only.
-    ImageU8 image;
-    try {
-      image = ReadGrayImage(input.path);
-      if (image.width < kMinImageSidePx || image.height < kMinImageSidePx) {
-        VGGT_SLAM_THROW_INPUT("image " << input.path.string() << " is "
-                                       << image.width << "x" << image.height
-                                       << " px; at least " << kMinImageSidePx
-                                       << " px per side are needed");
-      }
-    } catch (const InputError& error) {
+    const ImageU8& image = input.gray;
+    if (input.error.empty() &&
+        (image.width < kMinImageSidePx || image.height < kMinImageSidePx)) {
+      std::ostringstream error;
+      error << "image " << input.path.string() << " is " << image.width << "x"
+            << image.height << " px; at least " << kMinImageSidePx
+            << " px per side are needed";
+      input.error = error.str();
+    }
+    if (!input.error.empty()) {
       if (resumed_keyframe) {
         VGGT_SLAM_THROW_INPUT("cannot resume: the last cached keyframe "
                               << input.path.string()
-                              << " is unreadable now: " << error.what());
+                              << " is unreadable now: " << input.error);
       }
       tally->image_reading_s += timer.ElapsedSeconds();
-      LogWarning("skipping " + input.path.string() + ": " + error.what());
-      tally->unreadable.push_back(input.path.string() + ": " + error.what());
+      LogWarning("skipping " + input.path.string() + ": " + input.error);
+      tally->unreadable.push_back(input.path.string() + ": " + input.error);
       progress_->Update(i + 1, StatusLine());
       continue;
     }
@@ -707,6 +716,10 @@ void Pipeline::SelectKeyframes(int first_input,
     if (decision.is_keyframe) {
       keyframe_width = image.width;
       keyframe_height = image.height;
+      timer.Restart();
+      // A video frame's image file is written here.
+      const fs::path path = source_->ImageFile();
+      tally->image_reading_s += timer.ElapsedSeconds();
       // A resumed run restarts on its last cached keyframe, the overlap
       // frame of the next submap, already known.
       if (!resumed_keyframe) {
@@ -717,13 +730,15 @@ void Pipeline::SelectKeyframes(int first_input,
         ++num_keyframes;
         num_keyframes_seen_ = num_keyframes;
       }
-      on_keyframe({i,
-                   input.name,
-                   input.path,
-                   input.timestamp_s,
-                   image.width,
-                   image.height},
-                  resumed_keyframe);
+      on_keyframe(
+          {i, input.name, path, input.timestamp_s, image.width, image.height},
+          resumed_keyframe,
+          [&] {
+            const Timer colour_timer;
+            ImageU8 colour = source_->Colour();
+            tally->image_reading_s += colour_timer.ElapsedSeconds();
+            return colour;
+          });
     }
     progress_->Update(i + 1, StatusLine());
   }
@@ -1015,8 +1030,20 @@ const char* PredictorKindName(PredictorKind kind) {
 
 bool ReconstructOptions::Check(std::string* why) const {
   if (why != nullptr) why->clear();
+  VGGT_SLAM_CHECK_OPTION_NAMED(image_path.empty() != video_path.empty(),
+                               "--image_path or --video_path",
+                               image_path.empty() ? "neither" : "both",
+                               "exactly one given");
   VGGT_SLAM_CHECK_OPTION_NAMED(
-      !image_path.empty(), "--image_path", "nothing", "given");
+      video_path.empty() || input.image_stride == 1,
+      "--image_stride",
+      input.image_stride,
+      "1 with --video_path (its stride is --video_fps_stride)");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      !video_path.empty() || input.video_fps_stride == 1,
+      "--video_fps_stride",
+      input.video_fps_stride,
+      "1 without --video_path");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       !output_path.empty(), "--output_path", "nothing", "given");
   // Its rules name the flags already.
@@ -1073,11 +1100,14 @@ ReconstructResult Reconstruct(const ReconstructOptions& options,
                               const RecordedModels* recorded) {
   std::string why;
   if (!options.Check(&why) || !stage.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
-  // Cheap input checks first, so that a bad folder fails before a network
-  // loads for minutes.
-  const ImageInputList input =
-      ListInputImages(options.image_path, options.input);
-  if (input.images.size() < 2) {
+  // Cheap input checks first, so that a bad folder or video fails before a
+  // network loads for minutes.
+  if (!options.video_path.empty()) {
+    // Throws unless the video opens and its first frame decodes.
+    const VideoReader video(options.video_path);
+  } else if (const ImageInputList input =
+                 ListInputImages(options.image_path, options.input);
+             input.images.size() < 2) {
     VGGT_SLAM_THROW_INPUT(options.image_path.string()
                           << ": " << input.images.size() << " image(s) ("
                           << input.images.front().path.string()

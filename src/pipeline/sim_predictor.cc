@@ -1,11 +1,13 @@
 #include "vggt_slam/pipeline/sim_predictor.h"
 
 #include <chrono>
+#include <optional>
 #include <sstream>
 #include <thread>
 
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/options.h"
+#include "vggt_slam/util/string.h"
 #include "vggt_slam/util/timer.h"
 
 namespace vggt_slam {
@@ -22,6 +24,8 @@ bool SimPredictorOptions::Check(std::string* why) const {
   VGGT_SLAM_CHECK_OPTION(network_s >= 0.0 && network_s <= 3600.0,
                          network_s,
                          "seconds in [0, 3600]");
+  VGGT_SLAM_CHECK_OPTION(
+      video_frame_step >= 0, video_frame_step, ">= 0 (0: match by file name)");
   return true;
 }
 
@@ -61,6 +65,20 @@ std::string SimSubmapPredictor::Describe() const {
 }
 
 int SimSubmapPredictor::SequenceFrame(const KeyframeImage& frame) const {
+  if (options_.video_frame_step > 0) {
+    const std::optional<double> video_index =
+        LastNumberInName(frame.image_name);
+    const double index = video_index.value_or(-1.0) * options_.video_frame_step;
+    if (index < 0.0 || index >= static_cast<double>(sequence_->size())) {
+      VGGT_SLAM_THROW_INPUT("simulated predictor: video frame "
+                            << frame.image_name << " times video_frame_step "
+                            << options_.video_frame_step
+                            << " is not a frame of the dataset "
+                            << options_.dataset_path.string() << " ("
+                            << sequence_->size() << " frames)");
+    }
+    return static_cast<int>(index);
+  }
   const auto found = frame_by_file_name_.find(frame.path.filename().string());
   if (found == frame_by_file_name_.end()) {
     VGGT_SLAM_THROW_INPUT("simulated predictor: image "
