@@ -8,14 +8,22 @@
 # and, with FULL=1, the full-size VGGT-1B (random weights) in bf16 on one
 # 17-frame submap through benchmarks/vggt_benchmark (minutes on a CPU), to
 # compare the pipeline's own cost with the network's at full size.
-# Prints a markdown table and writes it to $OUT/table.md.
+# Then (issue 16, item 5) the simulator with a fixed STANDIN_S seconds per
+# submap standing in for a GPU's network time (default 1.248 s, the paper's
+# 3090 per 16-keyframe submap), on the 7-Scenes frames 0-399 with 16-keyframe
+# submaps, once on one thread (--prefetch_submaps 0) and once with the
+# reading side on its own thread (--prefetch_submaps 2): wall time per
+# submap against the stand-in, and per input frame and per submap the time
+# of read, keyframe, queue wait, network, retrieval, verification, back end,
+# cache and export, to show what the overlap hides.
+# Prints markdown tables and writes them to $OUT/table.md.
 #
 #   benchmarks/pipeline_benchmark.sh
 #   FULL=1 THREADS=2 benchmarks/pipeline_benchmark.sh
 #
 # Environment: BUILD (build folder), DATA (the 7-Scenes folder), OUT (work
 # folder), TINY_IMAGES (images of the tiny run, stride 5), THREADS (libtorch
-# threads, 0: its default), FULL (1: also the full-size network).
+# threads, 0: its default), FULL (1: also the full-size network), STANDIN_S.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -27,6 +35,7 @@ OUT=${OUT:-$BUILD/pipeline_benchmark}
 TINY_IMAGES=${TINY_IMAGES:-40}
 THREADS=${THREADS:-0}
 FULL=${FULL:-0}
+STANDIN_S=${STANDIN_S:-1.248}
 
 [[ -x "$BIN" ]] || { echo "pipeline_benchmark.sh: no executable at $BIN (set BUILD)" >&2; exit 1; }
 rm -rf "$OUT"
@@ -44,6 +53,12 @@ ln -s "$DATA"/frame-*.color.jpg "$OUT/images/"
   --device cpu --precision fp32 --num_threads "$THREADS" \
   --image_stride 5 --max_image_count "$TINY_IMAGES" --submap_size 4
 
+for prefetch in 0 2; do
+  "$BIN" reconstruct --quiet --image_path "$OUT/images" --output_path "$OUT/standin$prefetch" \
+    --predictor sim --sim_dataset_path "$DATA" --sim_noise vggt --sim_network_s "$STANDIN_S" \
+    --submap_size 16 --max_loops 1 --prefetch_submaps "$prefetch"
+done
+
 full_seconds=""
 if [[ "$FULL" == 1 ]]; then
   [[ -x "$BUILD/benchmarks/vggt_benchmark" ]] || { echo "pipeline_benchmark.sh: build vggt_benchmark first" >&2; exit 1; }
@@ -52,9 +67,9 @@ if [[ "$FULL" == 1 ]]; then
   full_seconds=$OUT/vggt_1b.txt
 fi
 
-python3 - "$OUT" "$full_seconds" <<'EOF' | tee "$OUT/table.md"
+python3 - "$OUT" "$full_seconds" "$STANDIN_S" <<'EOF' | tee "$OUT/table.md"
 import json, os, re, sys
-out, full = sys.argv[1], sys.argv[2]
+out, full, standin = sys.argv[1], sys.argv[2], float(sys.argv[3])
 runs = {name: json.load(open(os.path.join(out, name, "report.json"))) for name in ("sim", "tiny")}
 stages = ["image_reading", "keyframe_selection", "preprocessing", "network", "retrieval",
           "verification", "optimisation", "cache", "export", "total"]
@@ -68,6 +83,24 @@ for name, run in runs.items():
     print("\n%s: %d images, %d keyframes, %d submaps, %d/%d loops accepted, peak RSS %.2f GiB, cache %.1f MB (%s)"
           % (name, c["images"], c["keyframes"], c["submaps"], c["loops_accepted"], c["loop_candidates"],
              run["memory"]["peak_rss_bytes"] / 2**30, run["memory"]["cache_bytes"] / 1e6, run["predictor"]))
+standins = {p: json.load(open(os.path.join(out, "standin%d" % p, "report.json"))) for p in (0, 2)}
+print("\nStand-in network of %.3f s per submap (16 keyframes), frames 0-399:\n" % standin)
+print("| | one thread | reading thread ahead |")
+print("|---|---:|---:|")
+submaps = {p: run["counts"]["submaps"] for p, run in standins.items()}
+frames = {p: run["counts"]["frames_read"] for p, run in standins.items()}
+wall = {p: run["timings"]["total_s"]["total"] for p, run in standins.items()}
+print("| submaps | %d | %d |" % (submaps[0], submaps[2]))
+print("| wall s per submap | %.3f | %.3f |" % (wall[0] / submaps[0], wall[2] / submaps[2]))
+print("| ratio to the stand-in | %.3f | %.3f |" % (wall[0] / submaps[0] / standin, wall[2] / submaps[2] / standin))
+for stage, label in [("image_reading", "read"), ("keyframe_selection", "keyframe"), ("input_wait", "queue wait"),
+                     ("network", "network"), ("retrieval", "retrieval"), ("verification", "verification"),
+                     ("optimisation", "back end"), ("cache", "cache"), ("export", "export")]:
+    cells = []
+    for p in (0, 2):
+        seconds = standins[p]["timings"]["total_s"][stage]
+        cells.append("%.2f ms/frame, %.1f ms/submap" % (1000 * seconds / frames[p], 1000 * seconds / submaps[p]))
+    print("| %s | %s |" % (label, " | ".join(cells)))
 if full:
     text = open(full).read()
     print("\nVGGT-1B bf16, 17 frames (benchmarks/vggt_benchmark):\n\n" + text)

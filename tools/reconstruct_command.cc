@@ -261,16 +261,16 @@ int RunReconstruct(int argc, char** argv) {
       if (stage.stage != ReconstructStage::kPlan) {
         std::cout << " --shard " << stage.shard.Name();
       }
-      if (!result.stage.duplicate_of.empty()) {
-        std::cout << ": another task runs this shard ("
-                  << result.stage.duplicate_of << "); nothing done\n";
-      } else {
-        std::cout << ": " << result.stage.num_computed << " submaps "
-                  << (stage.stage == ReconstructStage::kPlan ? "planned"
-                                                             : "computed")
-                  << ", " << result.stage.num_cached << " already in "
-                  << (options.output_path / "cache").string() << "\n";
+      std::cout << ": " << result.stage.num_computed << " submaps "
+                << (stage.stage == ReconstructStage::kPlan ? "planned"
+                                                           : "computed")
+                << ", " << result.stage.num_cached << " already in "
+                << (options.output_path / "cache").string();
+      if (!result.stage.waited_for.empty()) {
+        std::cout << " (after waiting for another task of this shard: "
+                  << result.stage.waited_for << ")";
       }
+      std::cout << "\n";
       return kExitOk;
     }
     std::cout << "reconstructed " << result.num_keyframes << " keyframes of "

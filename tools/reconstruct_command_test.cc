@@ -724,17 +724,23 @@ TEST(ReconstructCommandTest, StagedRunGivesTheSingleProcessResult) {
   // the other shards' submaps.
   expect_refusal(stage("verify --shard 0/2"), "needs every submap");
   expect_refusal(stage("predict --shard 0/3"), "has 2 shards");
-  // A duplicate of a running shard exits with nothing done.
+  // A duplicate of a running shard waits for it, then does its work.
   const fs::path lock = out / "cache/locks/predict_0_of_2.lock";
-  std::ofstream(lock).close();
-  const testing::CommandResult duplicate = testing::RunCommand(
-      "flock " + Quoted(lock) + " " + Quoted(testing::CliPath()) + " " +
-      staged + " --stage predict --shard 0/2");
+  const pid_t holder =
+      testing::Spawn({"/usr/bin/flock", lock.string(), "sleep", "2"});
+  ASSERT_GT(holder, 0);
+  while (!fs::exists(lock)) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const testing::CommandResult duplicate = stage("predict --shard 0/2");
+  int status = 0;
+  waitpid(holder, &status, 0);
   EXPECT_EQ(duplicate.exit_code, 0) << duplicate.err;
-  EXPECT_NE(duplicate.out.find("another task runs this shard"),
+  EXPECT_NE(duplicate.out.find("after waiting for another task"),
             std::string::npos)
       << duplicate.out;
-  EXPECT_FALSE(fs::exists(CachedSubmap(out, 0)));
+  EXPECT_TRUE(fs::exists(CachedSubmap(out, 0)));
   ASSERT_EQ(stage("predict --shard 0/2").exit_code, 0);
   // A resubmitted shard with --resume finds its work done.
   const testing::CommandResult again = stage("predict --shard 0/2 --resume 1");

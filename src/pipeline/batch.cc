@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
@@ -27,8 +28,12 @@ namespace {
 
 // The stages set these themselves for every task.
 const std::set<std::string>& StageFlags() {
-  static const std::set<std::string> flags = {
-      "--image_path", "--output_path", "--stage", "--shard", "--resume"};
+  static const std::set<std::string> flags = {"--image_path",
+                                              "--output_path",
+                                              "--video_path",
+                                              "--stage",
+                                              "--shard",
+                                              "--resume"};
   return flags;
 }
 
@@ -56,12 +61,20 @@ std::string ShellQuoted(const std::string& word) {
   return quoted + "'";
 }
 
-// Runs a command line through the shell; returns its exit code and output
-// (stdout and stderr together).
-int RunCapturing(const std::string& command, std::string* output) {
-  FILE* pipe = ::popen((command + " 2>&1").c_str(), "r");
+// Runs a command line through the shell; returns its exit code, its stdout
+// in `output` and its stderr in `errors` (sites' sbatch wrappers print notes
+// there, which must not be taken for the job id).
+int RunCapturing(const std::string& command,
+                 std::string* output,
+                 std::string* errors) {
+  const fs::path stderr_file =
+      fs::temp_directory_path() /
+      ("vggt-slam-sbatch." + std::to_string(::getpid()) + ".err");
+  FILE* pipe = ::popen(
+      (command + " 2>" + ShellQuoted(stderr_file.string())).c_str(), "r");
   if (pipe == nullptr) {
-    VGGT_SLAM_THROW_INPUT("cannot run " << command);
+    VGGT_SLAM_THROW_INPUT("cannot run " << command << ": "
+                                        << std::strerror(errno));
   }
   char buffer[4096];
   size_t read = 0;
@@ -69,6 +82,9 @@ int RunCapturing(const std::string& command, std::string* output) {
     output->append(buffer, read);
   }
   const int status = ::pclose(pipe);
+  *errors = ReadTextFile(stderr_file);
+  std::error_code ignored;
+  fs::remove(stderr_file, ignored);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
 }
 
@@ -164,8 +180,11 @@ std::vector<BatchSet> ReadBatchManifest(const fs::path& manifest) {
         const std::string flag(word);
         if (StageFlags().count(flag.substr(0, flag.find('=')))) {
           VGGT_SLAM_THROW_INPUT(where << flag
-                                      << " is set by the batch for every "
-                                         "stage; remove it");
+                                      << " is not a manifest flag: the "
+                                         "first two columns name the image "
+                                         "folder and the output folder, and "
+                                         "the batch sets the stages; remove "
+                                         "it");
         }
         set.flags.push_back(flag);
       }
@@ -213,6 +232,24 @@ bool BatchOptions::Check(std::string* why) const {
                                "in [1, 1024]");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       cpus_per_task >= 0, "--cpus_per_task", cpus_per_task, ">= 0");
+  // They go into #SBATCH lines verbatim, where a space would start another
+  // option and a line break another line; Slurm expands % in --output.
+  const auto plain = [](const std::string& value) {
+    for (unsigned char c : value) {
+      if (c <= ' ' || c == 0x7f || c == '%') return false;
+    }
+    return true;
+  };
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      plain(partition), "--partition", partition, "no spaces or %");
+  VGGT_SLAM_CHECK_OPTION_NAMED(plain(gres), "--gres", gres, "no spaces or %");
+  VGGT_SLAM_CHECK_OPTION_NAMED(plain(time), "--time", time, "no spaces or %");
+  VGGT_SLAM_CHECK_OPTION_NAMED(plain(mem), "--mem", mem, "no spaces or %");
+  VGGT_SLAM_CHECK_OPTION_NAMED(plain(fs::absolute(work_path).string()),
+                               "--work_path",
+                               work_path.string(),
+                               "a folder whose path has no spaces or % (the "
+                               "sbatch scripts name their logs in it)");
   return true;
 }
 
@@ -246,7 +283,7 @@ std::vector<BatchTask> StageTasks(const BatchSet& set,
 
 std::vector<SlurmSet> SubmitToSlurm(const std::vector<BatchSet>& sets,
                                     const BatchOptions& options) {
-  std::vector<SlurmSet> submitted;
+  std::vector<SlurmSet> submitted_sets;
   for (size_t s = 0; s < sets.size(); ++s) {
     const int set_index = static_cast<int>(s);
     const fs::path folder = SetFolder(options, set_index);
@@ -268,20 +305,33 @@ std::vector<SlurmSet> SubmitToSlurm(const std::vector<BatchSet>& sets,
       }
       command += " " + ShellQuoted(script.string());
       std::string output;
-      const int code = RunCapturing(command, &output);
-      const std::string id(Trim(output.substr(0, output.find(';'))));
+      std::string errors;
+      const int code = RunCapturing(command, &output, &errors);
+      // --parsable prints "ID" or "ID;CLUSTER" on its last line.
+      const std::vector<std::string> lines = Split(Trim(output), '\n');
+      const std::string last = lines.empty() ? "" : lines.back();
+      const std::string id(Trim(last.substr(0, last.find(';'))));
       const bool numeric = !id.empty() && id.find_first_not_of("0123456789") ==
                                               std::string::npos;
       if (code != 0 || !numeric) {
-        VGGT_SLAM_THROW_INPUT("sbatch " << script.string() << " failed (exit "
-                                        << code
-                                        << "): " << std::string(Trim(output)));
+        std::string queued;
+        for (const SlurmSet& done : submitted_sets) {
+          for (const std::string& job : done.job_ids) queued += " " + job;
+        }
+        for (const std::string& job : result.job_ids) queued += " " + job;
+        VGGT_SLAM_THROW_INPUT(
+            "sbatch " << script.string() << " failed (exit " << code
+                      << "): " << std::string(Trim(errors + " " + output))
+                      << (queued.empty()
+                              ? ""
+                              : "; already submitted, cancel with: scancel" +
+                                    queued));
       }
       result.job_ids.push_back(id);
     }
-    submitted.push_back(std::move(result));
+    submitted_sets.push_back(std::move(result));
   }
-  return submitted;
+  return submitted_sets;
 }
 
 LocalBatchResult RunLocalBatch(const std::vector<BatchSet>& sets,
@@ -314,6 +364,22 @@ LocalBatchResult RunLocalBatch(const std::vector<BatchSet>& sets,
   ProgressBar progress("batch", result.num_tasks);
   std::map<pid_t, size_t> running;
   int finished = 0;
+  const auto fail = [&](size_t n, const std::string& how) {
+    Node& node = nodes[n];
+    node.state = Node::kFailed;
+    ++finished;
+    ++result.num_failed;
+    const BatchSet& set = sets[node.task.set];
+    std::string failure = "set " + std::to_string(node.task.set) + " (" +
+                          set.output_path.string() + "): " + node.task.stage +
+                          (IsSharded(node.task.stage)
+                               ? " " + std::to_string(node.task.shard) + "/" +
+                                     std::to_string(options.num_shards)
+                               : "") +
+                          " " + how + ", see " + node.task.log.string();
+    LogWarning(failure);
+    result.failures.push_back(std::move(failure));
+  };
   const auto start = [&](size_t n) {
     Node& node = nodes[n];
     posix_spawn_file_actions_t actions;
@@ -335,8 +401,8 @@ LocalBatchResult RunLocalBatch(const std::vector<BatchSet>& sets,
         &pid, executable.c_str(), &actions, nullptr, argv.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
     if (error != 0) {
-      VGGT_SLAM_THROW_INPUT("cannot start " << executable << ": "
-                                            << std::strerror(error));
+      fail(n, std::string("could not start (") + std::strerror(error) + ")");
+      return;
     }
     node.state = Node::kRunning;
     running[pid] = n;
@@ -365,26 +431,24 @@ LocalBatchResult RunLocalBatch(const std::vector<BatchSet>& sets,
     if (running.empty()) continue;  // only skips happened this round
     int status = 0;
     const pid_t pid = ::waitpid(-1, &status, 0);
+    if (pid < 0) {
+      if (errno == EINTR) continue;
+      VGGT_SLAM_THROW_INPUT(
+          "batch: waiting for the tasks failed: " << std::strerror(errno));
+    }
     const auto found = running.find(pid);
     if (found == running.end()) continue;
-    Node& node = nodes[found->second];
+    const size_t n = found->second;
     running.erase(found);
-    ++finished;
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
-      node.state = Node::kDone;
+      nodes[n].state = Node::kDone;
+      ++finished;
     } else {
-      node.state = Node::kFailed;
-      ++result.num_failed;
-      const BatchSet& set = sets[node.task.set];
-      std::string failure = "set " + std::to_string(node.task.set) + " (" +
-                            set.output_path.string() + "): " + node.task.stage +
-                            (IsSharded(node.task.stage)
-                                 ? " " + std::to_string(node.task.shard) + "/" +
-                                       std::to_string(options.num_shards)
-                                 : "") +
-                            " failed, see " + node.task.log.string();
-      LogWarning(failure);
-      result.failures.push_back(std::move(failure));
+      fail(
+          n,
+          WIFEXITED(status)
+              ? "failed (exit " + std::to_string(WEXITSTATUS(status)) + ")"
+              : "was killed (signal " + std::to_string(WTERMSIG(status)) + ")");
     }
     progress.Update(finished,
                     std::to_string(running.size()) + " running, " +

@@ -47,11 +47,30 @@ TEST(Batch, BadManifestsAreRefusedNamingTheLine) {
   };
   EXPECT_TRUE(Contains(error_of("a\n"), "sets.tsv:1: expected IMAGE_FOLDER"));
   EXPECT_TRUE(Contains(error_of("a\tb\t--stage plan\n"),
-                       "sets.tsv:1: --stage is set by the batch"));
-  EXPECT_TRUE(Contains(error_of("a\tb\t--resume=1\n"), "--resume=1 is set"));
+                       "sets.tsv:1: --stage is not a manifest flag"));
+  EXPECT_TRUE(Contains(error_of("a\tb\t--resume=1\n"),
+                       "--resume=1 is not a manifest flag"));
   EXPECT_TRUE(
       Contains(error_of("a\tout\nc\t./out\n"), "sets.tsv:2: output folder"));
   EXPECT_TRUE(Contains(error_of("# nothing\n"), "no sets"));
+}
+
+TEST(Batch, ResourcesThatWouldBreakAnSbatchLineAreRefused) {
+  BatchOptions options;
+  options.manifest_path = "sets.tsv";
+  options.work_path = "/tmp/work";
+  std::string why;
+  EXPECT_TRUE(options.Check(&why)) << why;
+  options.gres = "gpu:1 --wrap=x";
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_TRUE(Contains(why, "--gres")) << why;
+  options.gres = "gpu:1";
+  options.time = "01:00:00\nrm";
+  EXPECT_FALSE(options.Check(&why));
+  options.time = "";
+  options.work_path = "/tmp/my work";
+  EXPECT_FALSE(options.Check(&why));
+  EXPECT_TRUE(Contains(why, "--work_path")) << why;
 }
 
 TEST(Batch, TasksOfASetResumeAndFollowTheStages) {
@@ -165,7 +184,7 @@ TEST(Batch, LocalEngineRunsStagesInOrderAndIsolatesFailures) {
   EXPECT_EQ(result.num_failed, 1);
   EXPECT_EQ(result.num_skipped, 3);  // bad: verify 0, verify 1, finish
   ASSERT_EQ(result.failures.size(), 1u);
-  EXPECT_TRUE(Contains(result.failures[0], "predict 1/2 failed, see"));
+  EXPECT_TRUE(Contains(result.failures[0], "predict 1/2 failed (exit 3), see"));
   const std::vector<std::string> lines = ReadLines(journal);
   std::map<std::string, std::vector<std::string>> by_set;
   for (const std::string& line : lines) {

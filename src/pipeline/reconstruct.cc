@@ -125,6 +125,7 @@ class Pipeline {
   // The later stages: the cache and plan of a plan stage with the same
   // fingerprint.
   void OpenPlannedCache();
+  void UsePlannedInput();
   void StageAll();
   void StagePlan();
   void StagePredict();
@@ -134,8 +135,6 @@ class Pipeline {
   void RequireTwoKeyframes() const;
   // Throws InputError unless every submap has its file(s) of `stage`.
   void RequireStageDone(ReconstructStage stage) const;
-  // False, saying so, when another task holds the shard.
-  bool ClaimShard(std::unique_ptr<ShardLock>* lock);
   // predict and verify: `compute` for every submap of the shard, in order,
   // under the shard's lock; it returns false for a submap found done.
   void RunShard(const std::function<bool(int)>& compute);
@@ -378,7 +377,7 @@ void Pipeline::StagePlan() {
     // The fingerprint matched, so the plan is this run's.
     plan_ = ReadRunPlan(RunPlanPath(cache_dir_));
     for (const KeyframeInfo& info : plan_.keyframes) keyframes_.Add(info);
-    result_.num_frames_read = plan_.num_frames_read;
+    UsePlannedInput();
     result_.stage.num_cached = static_cast<int>(plan_.submaps.size());
     LogInfo("reconstruct: kept the plan " + RunPlanPath(cache_dir_).string() +
             " (" + std::to_string(plan_.submaps.size()) + " submaps)");
@@ -408,6 +407,10 @@ void Pipeline::StagePlan() {
   }
   plan_.submaps =
       GroupKeyframesIntoSubmaps(keyframes_.size(), options_.submap_size);
+  plan_.num_listed = result_.num_listed;
+  plan_.num_images = result_.num_images;
+  plan_.num_non_images = result_.num_non_images;
+  plan_.video = result_.video;
   plan_.num_frames_read = result_.num_frames_read;
   plan_.unreadable = result_.unreadable;
   WriteRunPlan(RunPlanPath(cache_dir_), plan_);
@@ -460,15 +463,23 @@ void Pipeline::StageVerify() {
 }
 
 void Pipeline::RunShard(const std::function<bool(int)>& compute) {
-  std::unique_ptr<ShardLock> lock;
-  if (!ClaimShard(&lock)) return;
   const Shard& shard = stage_.shard;
+  const std::string name = std::string(ReconstructStageName(stage_.stage)) +
+                           " shard " + shard.Name();
+  ClaimShardCount(cache_dir_, stage_.stage, shard);
+  const ShardLock lock(
+      cache_dir_, stage_.stage, shard, [&](const std::string& holder) {
+        LogInfo("reconstruct: " + name + " is being run by another task (" +
+                holder + "); waiting for it to end");
+      });
+  result_.stage.waited_for = lock.waited_for();
   const int num_submaps = static_cast<int>(plan_.submaps.size());
   progress_ = std::make_unique<ProgressBar>(
       ReconstructStageName(stage_.stage),
       (num_submaps - shard.index + shard.count - 1) / shard.count);
   int done = 0;
-  for (int k = shard.index; k < num_submaps; k += shard.count) {
+  for (int k = 0; k < num_submaps; ++k) {
+    if (!shard.Owns(k)) continue;
     ++(compute(k) ? result_.stage.num_computed : result_.stage.num_cached);
     progress_->Update(++done, StatusLine());
   }
@@ -550,18 +561,6 @@ void Pipeline::RequireStageDone(ReconstructStage stage) const {
   }
 }
 
-bool Pipeline::ClaimShard(std::unique_ptr<ShardLock>* lock) {
-  ClaimShardCount(cache_dir_, stage_.stage, stage_.shard);
-  *lock = std::make_unique<ShardLock>(cache_dir_, stage_.stage, stage_.shard);
-  if ((*lock)->owned()) return true;
-  result_.stage.duplicate_of = (*lock)->holder();
-  LogInfo(std::string("reconstruct: shard ") + stage_.shard.Name() + " of " +
-          ReconstructStageName(stage_.stage) +
-          " is being run by another task (" + result_.stage.duplicate_of +
-          "); this one has nothing to do");
-  return false;
-}
-
 nlohmann::json Pipeline::Fingerprint() const {
   return RunFingerprint(options_,
                         source_->FingerprintNames(),
@@ -607,6 +606,17 @@ void Pipeline::OpenPlannedCache() {
   for (const std::vector<int>& submap : plan_.submaps) {
     keyframes_.AddSubmap(submap);
   }
+  UsePlannedInput();
+  num_keyframes_seen_ = keyframes_.size();
+}
+
+void Pipeline::UsePlannedInput() {
+  // What the plan stage read, not what this task's source has read (a
+  // video source has read nothing here).
+  result_.num_listed = plan_.num_listed;
+  result_.num_images = plan_.num_images;
+  result_.num_non_images = plan_.num_non_images;
+  result_.video = plan_.video;
   result_.num_frames_read = plan_.num_frames_read;
   result_.unreadable = plan_.unreadable;
 }
@@ -655,6 +665,7 @@ void Pipeline::ReplayCache(int num_cached) {
     AddToGraph(record, loops, &summary);
     ++result_.num_resumed_submaps;
   }
+  num_keyframes_seen_ = keyframes_.size();
   LogInfo("reconstruct: resumed " + std::to_string(num_cached) + " submaps (" +
           std::to_string(keyframes_.size()) + " keyframes) from " +
           cache_dir_.string());
@@ -878,7 +889,6 @@ void Pipeline::AddToGraph(const SubmapRecord& record,
   result_.num_submaps = static_cast<int>(result_.submaps.size());
   num_submaps_done_ = result_.num_submaps;
   num_loops_done_ = result_.num_loops_accepted;
-  num_keyframes_seen_ = std::max(num_keyframes_seen_.load(), keyframes_.size());
 
   LogInfo(SubmapLogLine(*summary, attempts, database_ != nullptr));
 }
@@ -1063,6 +1073,13 @@ bool ReconstructOptions::Check(std::string* why) const {
       match_layer >= 0, "--match_layer", match_layer, ">= 0");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       lc_rerank_topk >= 1, "--lc_rerank_topk", lc_rerank_topk, ">= 1");
+  // Loop pairs are numbered k * (max_loops * lc_rerank_topk) + j above 2^24
+  // (loop_closer.h), which must stay an int for 10^5 submaps.
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      static_cast<long long>(retrieval.max_loops) * lc_rerank_topk <= 1000,
+      "--max_loops",
+      retrieval.max_loops,
+      "at most 1000 candidates per submap (--max_loops x --lc_rerank_topk)");
   VGGT_SLAM_CHECK_OPTION_NAMED(prefetch_submaps >= 0 && prefetch_submaps <= 64,
                                "--prefetch_submaps",
                                prefetch_submaps,

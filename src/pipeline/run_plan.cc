@@ -29,7 +29,7 @@ void WriteRunPlan(const fs::path& path, const RunPlan& plan) {
   for (const KeyframeInfo& info : plan.keyframes) {
     keyframes.push_back({{"input_index", info.input_index},
                          {"name", info.name},
-                         {"path", info.path.string()},
+                         {"path", fs::absolute(info.path).string()},
                          {"timestamp_s", info.timestamp_s},
                          {"width", info.width},
                          {"height", info.height}});
@@ -48,14 +48,28 @@ void WriteRunPlan(const fs::path& path, const RunPlan& plan) {
                        {{"stage", "finish"},
                         {"needs", "verify, every submap"},
                         {"writes", "the outputs and report.json"}}};
-  const json out = {{"format", kPlanFormat},
-                    {"num_keyframes", plan.keyframes.size()},
-                    {"num_submaps", num_submaps},
-                    {"stages", stages},
-                    {"num_frames_read", plan.num_frames_read},
-                    {"unreadable", plan.unreadable},
-                    {"keyframes", keyframes},
-                    {"submaps", plan.submaps}};
+  const json out = {
+      {"format", kPlanFormat},
+      {"num_keyframes", plan.keyframes.size()},
+      {"num_submaps", num_submaps},
+      {"stages", stages},
+      {"input",
+       {{"num_listed", plan.num_listed},
+        {"num_images", plan.num_images},
+        {"num_non_images", plan.num_non_images},
+        {"video",
+         {{"path", plan.video.path.string()},
+          {"fps", plan.video.fps},
+          {"announced_frames", plan.video.announced_frames},
+          {"frames_decoded", plan.video.frames_decoded},
+          {"ended_early", plan.video.ended_early},
+          {"last_good_frame", plan.video.last_good_frame},
+          {"last_good_timestamp_s", plan.video.last_good_timestamp_s},
+          {"warning", plan.video.warning}}}}},
+      {"num_frames_read", plan.num_frames_read},
+      {"unreadable", plan.unreadable},
+      {"keyframes", keyframes},
+      {"submaps", plan.submaps}};
   WriteFileAtomically(path,
                       [&](std::ostream& stream) { stream << out.dump(1); });
 }
@@ -83,6 +97,20 @@ RunPlan ReadRunPlan(const fs::path& path) {
       plan.keyframes.push_back(std::move(info));
     }
     plan.submaps = in.at("submaps").get<std::vector<std::vector<int>>>();
+    const json& input = in.at("input");
+    plan.num_listed = input.at("num_listed").get<int>();
+    plan.num_images = input.at("num_images").get<int>();
+    plan.num_non_images = input.at("num_non_images").get<int>();
+    const json& video = input.at("video");
+    plan.video.path = video.at("path").get<std::string>();
+    plan.video.fps = video.at("fps").get<double>();
+    plan.video.announced_frames = video.at("announced_frames").get<int>();
+    plan.video.frames_decoded = video.at("frames_decoded").get<int>();
+    plan.video.ended_early = video.at("ended_early").get<bool>();
+    plan.video.last_good_frame = video.at("last_good_frame").get<int>();
+    plan.video.last_good_timestamp_s =
+        video.at("last_good_timestamp_s").get<double>();
+    plan.video.warning = video.at("warning").get<std::string>();
     plan.num_frames_read = in.at("num_frames_read").get<int>();
     plan.unreadable = in.at("unreadable").get<std::vector<std::string>>();
   } catch (const json::exception& error) {

@@ -15,7 +15,11 @@ struct RunPlan {
   std::vector<KeyframeInfo> keyframes;
   // The keyframe indices of every regular submap (submap_assembler.h).
   std::vector<std::vector<int>> submaps;
-  // What the report says about the input.
+  // What the report says about the input, as the plan stage read it.
+  int num_listed = 0;
+  int num_images = 0;
+  int num_non_images = 0;
+  VideoSummary video;
   int num_frames_read = 0;
   std::vector<std::string> unreadable;  // "file: reason"
 };

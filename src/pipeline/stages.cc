@@ -4,7 +4,9 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <system_error>
@@ -92,6 +94,16 @@ bool StageOptions::Check(std::string* why) const {
   return true;
 }
 
+namespace {
+
+std::string HostName() {
+  char host[256] = "host";
+  ::gethostname(host, sizeof(host) - 1);
+  return host;
+}
+
+}  // namespace
+
 void ClaimShardCount(const fs::path& cache_dir,
                      ReconstructStage stage,
                      const Shard& shard) {
@@ -99,16 +111,25 @@ void ClaimShardCount(const fs::path& cache_dir,
                                      ReconstructStageName(stage) + ".json");
   const json claim = {{"stage", ReconstructStageName(stage)},
                       {"num_shards", shard.count}};
-  // Written under a temporary name, then linked into place: link() fails on
-  // an existing file, so exactly one task's claim wins, complete.
-  const fs::path temp =
-      fs::path(path.string() + ".claim." + std::to_string(::getpid()));
+  // Written under a name of this task's own (host and pid: pids repeat
+  // across hosts and containers), then linked into place: link() fails on an
+  // existing file, so exactly one task's claim wins, complete.
+  const fs::path temp = fs::path(path.string() + ".claim." + HostName() + "." +
+                                 std::to_string(::getpid()));
   WriteFileAtomically(temp,
                       [&](std::ostream& out) { out << claim.dump() << "\n"; });
   const int linked = ::link(temp.c_str(), path.c_str());
+  const int link_error = errno;
   std::error_code ignored;
   fs::remove(temp, ignored);
   if (linked == 0) return;
+  if (link_error != EEXIST) {
+    VGGT_SLAM_THROW_INPUT("cannot create " << path.string() << ": "
+                                           << std::strerror(link_error)
+                                           << "; the cache needs a file "
+                                              "system with hard links "
+                                              "(docs/cluster.md)");
+  }
   const json existing = json::parse(ReadTextFile(path), nullptr, false);
   const int count =
       existing.is_object() ? existing.value("num_shards", -1) : -1;
@@ -125,34 +146,43 @@ void ClaimShardCount(const fs::path& cache_dir,
 
 ShardLock::ShardLock(const fs::path& cache_dir,
                      ReconstructStage stage,
-                     const Shard& shard) {
+                     const Shard& shard,
+                     const std::function<void(const std::string&)>& on_busy) {
   const fs::path folder = cache_dir / "locks";
   CreateWritableDirectory(folder);
   path_ = folder / (std::string(ReconstructStageName(stage)) + "_" +
                     std::to_string(shard.index) + "_of_" +
                     std::to_string(shard.count) + ".lock");
-  const int fd = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-  if (fd < 0) {
-    VGGT_SLAM_THROW_INPUT("cannot open the shard lock " << path_.string());
+  fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
+    VGGT_SLAM_THROW_INPUT("cannot open the shard lock "
+                          << path_.string() << ": " << std::strerror(errno));
   }
-  if (::flock(fd, LOCK_EX | LOCK_NB) != 0) {
-    ::close(fd);
-    holder_ = Trim(ReadTextFile(path_));
-    if (holder_.empty()) holder_ = "a process that left no note";
-    return;
+  const auto lock = [&](int mode) {
+    if (::flock(fd_, mode) == 0) return true;
+    const int error = errno;
+    if (error == EWOULDBLOCK) return false;
+    ::close(fd_);
+    fd_ = -1;
+    VGGT_SLAM_THROW_INPUT("cannot lock " << path_.string() << ": "
+                                         << std::strerror(error)
+                                         << "; the cache needs a file system "
+                                            "with flock (docs/cluster.md)");
+  };
+  if (!lock(LOCK_EX | LOCK_NB)) {
+    waited_for_ = Trim(ReadTextFile(path_));
+    if (waited_for_.empty()) waited_for_ = "a task that left no note";
+    if (on_busy) on_busy(waited_for_);
+    lock(LOCK_EX);
   }
-  fd_ = fd;
-  char host[256] = "host";
-  ::gethostname(host, sizeof(host) - 1);
   const char* job = std::getenv("SLURM_JOB_ID");
-  holder_ = std::string("host ") + host + ", pid " +
-            std::to_string(::getpid()) +
-            (job != nullptr ? std::string(", Slurm job ") + job : "");
-  const std::string line = holder_ + "\n";
-  if (::ftruncate(fd_, 0) != 0 || ::write(fd_, line.data(), line.size()) !=
-                                      static_cast<ssize_t>(line.size())) {
-    // The holder note is informative only; the lock itself is held.
-    holder_ += " (not written to the lock file)";
+  const std::string note =
+      "host " + HostName() + ", pid " + std::to_string(::getpid()) +
+      (job != nullptr ? std::string(", Slurm job ") + job : "") + "\n";
+  // The note is informative only; the lock is held either way.
+  if (::ftruncate(fd_, 0) == 0) {
+    [[maybe_unused]] const ssize_t written =
+        ::write(fd_, note.data(), note.size());
   }
 }
 

@@ -8,6 +8,7 @@
 
 #include "vggt_slam/testing/testing.h"
 #include "vggt_slam/util/error.h"
+#include "vggt_slam/util/file.h"
 
 namespace vggt_slam {
 namespace {
@@ -70,7 +71,9 @@ TEST(Stages, OneShardCountPerStage) {
   EXPECT_TRUE(Contains(error, "use N = 4")) << error;
 }
 
-TEST(Stages, ShardLockIsExclusiveAndDiesWithItsHolder) {
+// A second task of a running shard waits for the first (whose note it
+// reports) and gets the lock once the holder dies, however it dies.
+TEST(Stages, ShardLockWaitsForItsHolderAndDiesWithIt) {
   const fs::path cache = testing::MakeTempDir("stages_lock");
   const Shard shard{1, 2};
   int ready[2];
@@ -83,32 +86,32 @@ TEST(Stages, ShardLockIsExclusiveAndDiesWithItsHolder) {
     // Another task: takes the lock, says so, waits, then dies without
     // unlocking.
     const ShardLock lock(cache, ReconstructStage::kPredict, shard);
-    const char byte = lock.owned() ? 'y' : 'n';
-    if (write(ready[1], &byte, 1) != 1) _exit(2);
+    if (write(ready[1], "y", 1) != 1) _exit(2);
     char ignored;
     if (read(release[0], &ignored, 1) != 1) _exit(3);
     _exit(0);
   }
-  char owned = 0;
-  ASSERT_EQ(read(ready[0], &owned, 1), 1);
-  EXPECT_EQ(owned, 'y');
+  char ready_byte = 0;
+  ASSERT_EQ(read(ready[0], &ready_byte, 1), 1);
   {
-    const ShardLock duplicate(cache, ReconstructStage::kPredict, shard);
-    EXPECT_FALSE(duplicate.owned());
-    EXPECT_TRUE(Contains(duplicate.holder(), "pid " + std::to_string(child)))
-        << duplicate.holder();
-    // Another shard of the same stage is free.
+    // Another shard of the same stage is free at once.
     const ShardLock other(cache, ReconstructStage::kPredict, {0, 2});
-    EXPECT_TRUE(other.owned());
+    EXPECT_TRUE(other.waited_for().empty());
   }
-  ASSERT_EQ(write(release[1], "x", 1), 1);
+  std::string busy;
+  const ShardLock second(
+      cache, ReconstructStage::kPredict, shard, [&](const std::string& note) {
+        busy = note;
+        // Let the holder die now; the constructor then gets the lock.
+        EXPECT_EQ(write(release[1], "x", 1), 1);
+      });
+  EXPECT_TRUE(Contains(busy, "pid " + std::to_string(child))) << busy;
+  EXPECT_EQ(second.waited_for(), busy);
   int status = 0;
   ASSERT_EQ(waitpid(child, &status, 0), child);
   ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
-  // The holder is gone: its resubmission takes the shard over.
-  const ShardLock resubmitted(cache, ReconstructStage::kPredict, shard);
-  EXPECT_TRUE(resubmitted.owned());
-  EXPECT_TRUE(fs::exists(resubmitted.path()));
+  EXPECT_TRUE(
+      Contains(ReadTextFile(second.path()), "pid " + std::to_string(getpid())));
 }
 
 }  // namespace

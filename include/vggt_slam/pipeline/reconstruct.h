@@ -181,9 +181,9 @@ struct StageSummary {
   Shard shard;
   int num_computed = 0;  // submaps this task computed (plan: planned)
   int num_cached = 0;    // submaps found done in the cache (--resume)
-  // Set when another task holds the shard: who (the lock file's note); this
-  // task then did nothing.
-  std::string duplicate_of;
+  // Set when another task held the shard and this one waited for it: that
+  // task's note (host, pid, Slurm job).
+  std::string waited_for;
 };
 
 // A --video_path input, as read (report.json "input").

@@ -11,6 +11,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -55,27 +56,31 @@ void ClaimShardCount(const std::filesystem::path& cache_dir,
 // Ownership of one shard of one stage while a task runs: an exclusive
 // advisory lock (flock) on OUT/cache/locks/STAGE_I_of_N.lock, which the
 // kernel releases when the task dies however it dies, so a killed task
-// leaves nothing stale and its resubmission takes over.
+// leaves nothing stale. A second task of the same shard (a resubmission
+// while the first still runs) waits for the first to end, then goes on and,
+// with --resume, finds the work done: it never reports success for work
+// that is still running, which Slurm's afterok would take at its word.
 class ShardLock {
  public:
-  // Takes the lock; owned() is false when another task holds it.
+  // Takes the lock, waiting for it when another task holds it (after
+  // calling `on_busy` with that task's note: host, pid, Slurm job). Throws
+  // InputError when the file system refuses the lock.
   ShardLock(const std::filesystem::path& cache_dir,
             ReconstructStage stage,
-            const Shard& shard);
+            const Shard& shard,
+            const std::function<void(const std::string&)>& on_busy = {});
   ~ShardLock();
   ShardLock(const ShardLock&) = delete;
   ShardLock& operator=(const ShardLock&) = delete;
 
-  bool owned() const { return fd_ >= 0; }
   const std::filesystem::path& path() const { return path_; }
-  // What the holder wrote into the lock file (host, pid, Slurm job), for the
-  // duplicate's message.
-  std::string holder() const { return holder_; }
+  // The note of the task this one waited for; empty when it did not wait.
+  const std::string& waited_for() const { return waited_for_; }
 
  private:
   std::filesystem::path path_;
   int fd_ = -1;
-  std::string holder_;
+  std::string waited_for_;
 };
 
 }  // namespace vggt_slam
