@@ -3,7 +3,12 @@
 # (issue 17: memory must not grow with the sequence). Run by hand:
 #
 #   benchmarks/export_memory_benchmark.sh [BUILD_DIR] [FRAMES ...]
+#   STAGED=1 benchmarks/export_memory_benchmark.sh build 1000 2250
 #   (defaults: build, 1000 2000; scratch in $TMPDIR, removed afterwards)
+#
+# STAGED=1 runs the sequence as a staged run (plan, predict, verify, then
+# --stage finish) and measures the peak RSS of the finish task alone: the
+# graph replayed from the cache and the streamed exports.
 #
 # The sequence: a 7-Scenes-format folder of links to the redkitchen frames
 # played forwards, backwards, forwards... (0..399, 398..1, 0..), renumbered,
@@ -45,11 +50,17 @@ for n in "${lengths[@]}"; do
     done
     ln -s "$src.color.jpg" "$images/$dst.color.jpg"
   done
-  /usr/bin/time -v -o "$scratch/time_$n.txt" "$cli" reconstruct \
-    --image_path "$images" --output_path "$out" \
-    --predictor sim --sim_dataset_path "$dataset" --sim_noise none \
-    --min_disparity 0.001 >"$scratch/log_$n.txt" 2>&1 ||
-    { tail -20 "$scratch/log_$n.txt" >&2; exit 1; }
+  flags=(--image_path "$images" --output_path "$out" --predictor sim
+    --sim_dataset_path "$dataset" --sim_noise none --min_disparity 0.001)
+  if [[ ${STAGED:-0} == 1 ]]; then
+    for stage in plan predict verify; do
+      "$cli" reconstruct "${flags[@]}" --stage "$stage" >>"$scratch/log_$n.txt" 2>&1 ||
+        { tail -20 "$scratch/log_$n.txt" >&2; exit 1; }
+    done
+    flags+=(--stage finish)
+  fi
+  /usr/bin/time -v -o "$scratch/time_$n.txt" "$cli" reconstruct "${flags[@]}" \
+    >>"$scratch/log_$n.txt" 2>&1 || { tail -20 "$scratch/log_$n.txt" >&2; exit 1; }
   rss_kb=$(awk -F': ' '/Maximum resident set size/ {print $2}' "$scratch/time_$n.txt")
   python3 - "$out/report.json" "$n" "$rss_kb" <<'PY'
 import json, sys
