@@ -1121,7 +1121,8 @@ double VideoAte(const fs::path& out) {
 }
 
 TEST(ReconstructCommandTest, VideoKeyframesAreNamedByIndexAndTime) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path out = testing::MakeTempDir("reconstruct_video_out");
   const testing::CommandResult run =
       Cli(VideoRun(SevenScenesVideo(), out) + " --video_fps_stride 2");
@@ -1163,7 +1164,8 @@ TEST(ReconstructCommandTest, VideoKeyframesAreNamedByIndexAndTime) {
 // frame, every output written, and keyframes only from before the cut.
 TEST(ReconstructCommandTest,
      TruncatedVideoIsReconstructedUpToTheLastGoodFrame) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path folder = testing::MakeTempDir("reconstruct_video_cut");
   const fs::path cut = folder / "cut.avi";
   testing::WriteTruncatedCopy(SevenScenesVideo(), cut, 0.6);
@@ -1201,7 +1203,8 @@ TEST(ReconstructCommandTest,
 // An interrupted video run (its last cached submaps gone) resumes by
 // decoding its way to the last cached keyframe, to the same result.
 TEST(ReconstructCommandTest, VideoRunResumesToTheUninterruptedResult) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path out = testing::MakeTempDir("reconstruct_video_resume");
   const std::string run = VideoRun(SevenScenesVideo(), out) + " --quiet";
   ASSERT_EQ(Cli(run).exit_code, 0);
@@ -1233,7 +1236,8 @@ TEST(ReconstructCommandTest, VideoRunResumesToTheUninterruptedResult) {
 }
 
 TEST(ReconstructCommandTest, BadVideoInputsAreOneLineErrors) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path folder = testing::MakeTempDir("reconstruct_video_bad");
   std::ofstream(folder / "noise.mp4") << std::string(10000, 'x');
   ExpectOneLineError(

@@ -35,7 +35,8 @@ std::vector<Frame> ReadAll(VideoReader& video) {
 }
 
 TEST(VideoReaderTest, ReadsEveryFrameWithItsTimestamp) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   VideoReader video(testing::SmallSevenScenesVideo());
   EXPECT_DOUBLE_EQ(video.fps(), kFps);
   EXPECT_EQ(video.announced_frames(), kFrames);
@@ -52,7 +53,8 @@ TEST(VideoReaderTest, ReadsEveryFrameWithItsTimestamp) {
 }
 
 TEST(VideoReaderTest, GrayIsTheGreyOfTheColourFrame) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   VideoReader video(testing::SmallSevenScenesVideo());
   const std::vector<Frame> frames = ReadAll(video);
   ASSERT_FALSE(frames.empty());
@@ -69,7 +71,8 @@ TEST(VideoReaderTest, GrayIsTheGreyOfTheColourFrame) {
 }
 
 TEST(VideoReaderTest, ColourMatchesTheDecodedSourceFrame) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   // Full size, so that only MJPEG's loss separates video and source.
   const fs::path path = testing::MakeTempDir("video_full") / "full.avi";
   testing::MakeSevenScenesVideo(path, 0, 1, 2, kFps);
@@ -93,7 +96,8 @@ TEST(VideoReaderTest, ColourMatchesTheDecodedSourceFrame) {
 // exactly as from the whole file, the partly stored one does not, and the
 // reader says the video ended early.
 TEST(VideoReaderTest, TruncatedFileEndsEarlyWithExactFramesBeforeTheCut) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   VideoReader whole(testing::SmallSevenScenesVideo());
   const std::vector<Frame> reference = ReadAll(whole);
   const fs::path cut = testing::MakeTempDir("video_cut") / "cut.avi";
@@ -116,7 +120,8 @@ TEST(VideoReaderTest, TruncatedFileEndsEarlyWithExactFramesBeforeTheCut) {
 // H.264 in mp4 with the index first (+faststart), so that a cut copy still
 // opens: every frame with its time, and a cut copy ends early.
 TEST(VideoReaderTest, H264Mp4IsReadAndACutCopyEndsEarly) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path dir = testing::MakeTempDir("video_mp4");
   const fs::path mp4 = dir / "small.mp4";
   const testing::CommandResult encoded = testing::RunCommand(
@@ -124,9 +129,8 @@ TEST(VideoReaderTest, H264Mp4IsReadAndACutCopyEndsEarly) {
       testing::SmallSevenScenesVideo().string() +
       "' -c:v libx264 -pix_fmt yuv420p -movflags +faststart '" + mp4.string() +
       "'");
-  if (encoded.exit_code != 0) {
-    GTEST_SKIP() << "this ffmpeg cannot encode H.264: " << encoded.err;
-  }
+  // Debian's ffmpeg (scripts/setup.sh) encodes H.264 with libx264.
+  ASSERT_EQ(encoded.exit_code, 0) << encoded.err;
   VideoReader video(mp4);
   const std::vector<Frame> frames = ReadAll(video);
   ASSERT_EQ(static_cast<int>(frames.size()), kFrames);
@@ -143,7 +147,8 @@ TEST(VideoReaderTest, H264Mp4IsReadAndACutCopyEndsEarly) {
 }
 
 TEST(VideoReaderTest, GarbageAndMissingFilesAreRefused) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path dir = testing::MakeTempDir("video_bad");
   std::ofstream(dir / "noise.mp4") << std::string(4096, 'x');
   EXPECT_TRUE(testing::Contains(

@@ -26,7 +26,8 @@ ReconstructOptions VideoOptions(const fs::path& video, int stride) {
 }
 
 TEST(FrameSourceTest, VideoFramesAreNamedByIndexWithTheirTimes) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const ReconstructOptions options =
       VideoOptions(testing::SmallSevenScenesVideo(), 3);
   const std::unique_ptr<FrameSource> source = OpenFrameSource(options);
@@ -54,7 +55,8 @@ TEST(FrameSourceTest, VideoFramesAreNamedByIndexWithTheirTimes) {
 }
 
 TEST(FrameSourceTest, OnlyFramesAskedForAreWrittenOnceAsPng) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const ReconstructOptions options =
       VideoOptions(testing::SmallSevenScenesVideo(), 1);
   const std::unique_ptr<FrameSource> source = OpenFrameSource(options);
@@ -81,7 +83,8 @@ TEST(FrameSourceTest, OnlyFramesAskedForAreWrittenOnceAsPng) {
 // A resumed run starts at its last cached keyframe: the same frame, name
 // and time as the first run saw there, and the cached keyframes' files.
 TEST(FrameSourceTest, VideoResumesAtACachedFrame) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const ReconstructOptions options =
       VideoOptions(testing::SmallSevenScenesVideo(), 2);
   SourceFrame first_run;
@@ -115,7 +118,8 @@ TEST(FrameSourceTest, VideoResumesAtACachedFrame) {
 }
 
 TEST(FrameSourceTest, TruncatedVideoEndsWithOneLineNamingTheLastGoodFrame) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path cut = testing::MakeTempDir("source_cut") / "cut.avi";
   testing::WriteTruncatedCopy(testing::SmallSevenScenesVideo(), cut, 0.6);
   const std::unique_ptr<FrameSource> source =
@@ -142,7 +146,8 @@ TEST(FrameSourceTest, TruncatedVideoEndsWithOneLineNamingTheLastGoodFrame) {
 }
 
 TEST(FrameSourceTest, VideoFingerprintFollowsTheContent) {
-  if (!testing::HaveFfmpeg()) GTEST_SKIP() << "needs ffmpeg (not installed)";
+  ASSERT_TRUE(testing::HaveFfmpeg())
+      << "ffmpeg is missing; scripts/setup.sh installs it";
   const fs::path dir = testing::MakeTempDir("source_fingerprint");
   fs::copy_file(testing::SmallSevenScenesVideo(), dir / "a.avi");
   testing::WriteTruncatedCopy(
