@@ -11,8 +11,11 @@
 # Then (issue 16, item 5) the simulator with a fixed STANDIN_S seconds per
 # submap standing in for a GPU's network time (default 1.248 s, the paper's
 # 3090 per 16-keyframe submap), on the 7-Scenes frames 0-399 with 16-keyframe
-# submaps, once on one thread (--prefetch_submaps 0) and once with the
-# reading side on its own thread (--prefetch_submaps 2): wall time per
+# submaps, three times: on one thread (--prefetch_submaps 0
+# --reading_threads 1), with the reading side on a thread of its own
+# (--prefetch_submaps 2 --reading_threads 1), and with the reading side
+# also decoding and tracking several frames at once (--prefetch_submaps 2,
+# --reading_threads READING, default 0: one per core): wall time per
 # submap against the stand-in, and per input frame and per submap the time
 # of read, keyframe, queue wait, network, retrieval, verification, back end,
 # cache and export, to show what the overlap hides.
@@ -23,7 +26,8 @@
 #
 # Environment: BUILD (build folder), DATA (the 7-Scenes folder), OUT (work
 # folder), TINY_IMAGES (images of the tiny run, stride 5), THREADS (libtorch
-# threads, 0: its default), FULL (1: also the full-size network), STANDIN_S.
+# threads, 0: its default), FULL (1: also the full-size network), STANDIN_S,
+# READING.
 set -euo pipefail
 
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
@@ -36,6 +40,7 @@ TINY_IMAGES=${TINY_IMAGES:-40}
 THREADS=${THREADS:-0}
 FULL=${FULL:-0}
 STANDIN_S=${STANDIN_S:-1.248}
+READING=${READING:-0}
 
 [[ -x "$BIN" ]] || { echo "pipeline_benchmark.sh: no executable at $BIN (set BUILD)" >&2; exit 1; }
 rm -rf "$OUT"
@@ -53,10 +58,14 @@ ln -s "$DATA"/frame-*.color.jpg "$OUT/images/"
   --device cpu --precision fp32 --num_threads "$THREADS" \
   --image_stride 5 --max_image_count "$TINY_IMAGES" --submap_size 4
 
-for prefetch in 0 2; do
-  "$BIN" reconstruct --quiet --image_path "$OUT/images" --output_path "$OUT/standin$prefetch" \
+standin_flags=("--prefetch_submaps 0 --reading_threads 1"
+               "--prefetch_submaps 2 --reading_threads 1"
+               "--prefetch_submaps 2 --reading_threads $READING")
+for run in 0 1 2; do
+  # shellcheck disable=SC2086 # the flags are words
+  "$BIN" reconstruct --quiet --image_path "$OUT/images" --output_path "$OUT/standin$run" \
     --predictor sim --sim_dataset_path "$DATA" --sim_noise vggt --sim_network_s "$STANDIN_S" \
-    --submap_size 16 --max_loops 1 --prefetch_submaps "$prefetch"
+    --submap_size 16 --max_loops 1 ${standin_flags[$run]}
 done
 
 full_seconds=""
@@ -83,21 +92,23 @@ for name, run in runs.items():
     print("\n%s: %d images, %d keyframes, %d submaps, %d/%d loops accepted, peak RSS %.2f GiB, cache %.1f MB (%s)"
           % (name, c["images"], c["keyframes"], c["submaps"], c["loops_accepted"], c["loop_candidates"],
              run["memory"]["peak_rss_bytes"] / 2**30, run["memory"]["cache_bytes"] / 1e6, run["predictor"]))
-standins = {p: json.load(open(os.path.join(out, "standin%d" % p, "report.json"))) for p in (0, 2)}
+runs = (0, 1, 2)
+standins = {p: json.load(open(os.path.join(out, "standin%d" % p, "report.json"))) for p in runs}
 print("\nStand-in network of %.3f s per submap (16 keyframes), frames 0-399:\n" % standin)
-print("| | one thread | reading thread ahead |")
-print("|---|---:|---:|")
+print("| | one thread | reading thread ahead | ahead, frames tracked at once |")
+print("|---|---:|---:|---:|")
 submaps = {p: run["counts"]["submaps"] for p, run in standins.items()}
 frames = {p: run["counts"]["frames_read"] for p, run in standins.items()}
 wall = {p: run["timings"]["total_s"]["total"] for p, run in standins.items()}
-print("| submaps | %d | %d |" % (submaps[0], submaps[2]))
-print("| wall s per submap | %.3f | %.3f |" % (wall[0] / submaps[0], wall[2] / submaps[2]))
-print("| ratio to the stand-in | %.3f | %.3f |" % (wall[0] / submaps[0] / standin, wall[2] / submaps[2] / standin))
+print("| submaps | %s |" % " | ".join("%d" % submaps[p] for p in runs))
+print("| wall s per submap | %s |" % " | ".join("%.3f" % (wall[p] / submaps[p]) for p in runs))
+print("| ratio to the stand-in | %s |" % " | ".join("%.3f" % (wall[p] / submaps[p] / standin) for p in runs))
+# Read and keyframe are summed over the reading threads.
 for stage, label in [("image_reading", "read"), ("keyframe_selection", "keyframe"), ("input_wait", "queue wait"),
                      ("network", "network"), ("retrieval", "retrieval"), ("verification", "verification"),
                      ("optimisation", "back end"), ("cache", "cache"), ("export", "export")]:
     cells = []
-    for p in (0, 2):
+    for p in runs:
         seconds = standins[p]["timings"]["total_s"][stage]
         cells.append("%.2f ms/frame, %.1f ms/submap" % (1000 * seconds / frames[p], 1000 * seconds / submaps[p]))
     print("| %s | %s |" % (label, " | ".join(cells)))

@@ -172,6 +172,12 @@ int RunReconstruct(int argc, char** argv) {
                   "on a thread of their own (0: one thread, sequential; the "
                   "result is the same)")
       ->check(CLI::Range(0, 64));
+  app->add_option("--reading_threads",
+                  options.reading_threads,
+                  "Frames decoded and tracked at once by the keyframe "
+                  "selection, ahead of its decisions (0: one per CPU core, at "
+                  "most 8; the result is the same)")
+      ->check(CLI::Range(0, 256));
   AddNamedOption(*app,
                  "--stage",
                  &stage.stage,

@@ -652,25 +652,32 @@ TEST(ReconstructCommandTest, ResumeAfterSigkillGivesTheUninterruptedResult) {
 }
 
 // Issue 16 item 1: decoding and keyframe selection on their own thread,
-// ahead of the network (--prefetch_submaps, default 2), give byte for byte
-// the one-thread result, with a queue of one submap as with the default.
+// ahead of the network (--prefetch_submaps, default 2), with several frames
+// decoded and tracked at once (--reading_threads), give byte for byte the
+// one-thread result, with a queue of one submap as with the default. An
+// undecodable file among the frames is skipped alike.
 TEST(ReconstructCommandTest, ReadAheadGivesTheSequentialResult) {
   const fs::path images = ColourFolder("reconstruct_read_ahead_in", 0, 399, 1);
+  std::ofstream(images / "frame-000150.broken.jpg") << "not a jpeg";
   const std::string common =
       "reconstruct --quiet --image_path " + Quoted(images) +
       SimPredictor("vggt") +
       " --submap_size 4 --max_loops 3 --match_threshold 0.3 --output_type BIN";
   std::vector<fs::path> outs;
-  for (const char* prefetch : {"0", "1", "2"}) {
-    outs.push_back(testing::MakeTempDir(std::string("read_ahead_") + prefetch));
+  for (const char* threads : {"--prefetch_submaps 0 --reading_threads 1",
+                              "--prefetch_submaps 0 --reading_threads 5",
+                              "--prefetch_submaps 1 --reading_threads 3",
+                              "--prefetch_submaps 2"}) {
+    outs.push_back(
+        testing::MakeTempDir("read_ahead_" + std::to_string(outs.size())));
     const testing::CommandResult run =
-        Cli(common + " --prefetch_submaps " + prefetch + " --output_path " +
-            Quoted(outs.back()));
+        Cli(common + " " + threads + " --output_path " + Quoted(outs.back()));
     ASSERT_EQ(run.exit_code, 0) << run.err;
   }
   const json sequential = ReadJson(outs[0] / "report.json");
   EXPECT_EQ(sequential["timings"]["total_s"]["input_wait"], 0.0);
   EXPECT_GE(sequential["counts"]["loops_accepted"].get<int>(), 1);
+  EXPECT_EQ(sequential["counts"]["unreadable_images"], 1);
   for (size_t i = 1; i < outs.size(); ++i) {
     for (const char* file : {"trajectory_tum.txt",
                              "sparse/0/images.bin",
@@ -724,10 +731,11 @@ TEST(ReconstructCommandTest, StagedRunGivesTheSingleProcessResult) {
   // the other shards' submaps.
   expect_refusal(stage("verify --shard 0/2"), "needs every submap");
   expect_refusal(stage("predict --shard 0/3"), "has 2 shards");
-  // A duplicate of a running shard waits for it, then does its work.
+  // A duplicate of a running shard waits for it, then does its work. The
+  // holder outlasts the duplicate's start-up on a loaded machine.
   const fs::path lock = out / "cache/locks/predict_0_of_2.lock";
   const pid_t holder =
-      testing::Spawn({"/usr/bin/flock", lock.string(), "sleep", "2"});
+      testing::Spawn({"/usr/bin/flock", lock.string(), "sleep", "6"});
   ASSERT_GT(holder, 0);
   while (!fs::exists(lock)) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));

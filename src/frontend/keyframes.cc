@@ -34,68 +34,57 @@ KeyframeSelector::KeyframeSelector(const KeyframeSelectorOptions& options)
   }
 }
 
-void KeyframeSelector::MakeKeyframe(const cv::Mat& gray) {
-  keyframe_size_ = gray.size();
-  keyframe_corners_.clear();
-  cv::goodFeaturesToTrack(gray,
-                          keyframe_corners_,
-                          options_.max_corners,
-                          options_.corner_quality,
-                          options_.corner_min_distance_px,
-                          cv::noArray(),
-                          options_.corner_block_size);
-  // Every later frame tracks from this keyframe: building its pyramid and
-  // Scharr derivatives once gives calcOpticalFlowPyrLK what it would
-  // otherwise rebuild from the image on every call (the same values: its
-  // own internal pyramid uses these borders). Copied, not a view of `gray`.
-  cv::buildOpticalFlowPyramid(gray,
-                              keyframe_pyramid_,
-                              LkWindow(),
-                              options_.lk_max_level,
-                              /*withDerivatives=*/true,
-                              cv::BORDER_REFLECT_101,
-                              cv::BORDER_CONSTANT,
-                              /*tryReuseInputImage=*/false);
-  ++num_keyframes_;
-}
-
 cv::Size KeyframeSelector::LkWindow() const {
   return cv::Size(options_.lk_window_px, options_.lk_window_px);
 }
 
-KeyframeDecision KeyframeSelector::Process(const cv::Mat& gray) {
-  const int frame = num_frames_;
+void KeyframeSelector::CheckFrame(const KeyframeReference* reference,
+                                  const cv::Mat& gray,
+                                  int frame) const {
+  std::ostringstream where;
+  where << "keyframe selection";
+  if (frame >= 0) where << ", frame " << frame;
   if (gray.empty() || gray.type() != CV_8UC1) {
-    VGGT_SLAM_THROW_INPUT("keyframe selection, frame "
-                          << frame
+    VGGT_SLAM_THROW_INPUT(where.str()
                           << ": expected a non-empty 8-bit grayscale image");
   }
-  ++num_frames_;
+  if (reference != nullptr && gray.size() != reference->size) {
+    VGGT_SLAM_THROW_INPUT(
+        where.str() << ": size " << gray.cols << "x" << gray.rows
+                    << " differs from the keyframe's " << reference->size.width
+                    << "x" << reference->size.height);
+  }
+}
+
+KeyframeDecision KeyframeSelector::Process(const cv::Mat& gray) {
+  CheckFrame(reference_.get(), gray, num_frames_);
+  const KeyframeDecision decision = Evaluate(reference_.get(), gray);
+  Commit(gray, decision);
+  return decision;
+}
+
+KeyframeDecision KeyframeSelector::Evaluate(const KeyframeReference* reference,
+                                            const cv::Mat& gray) const {
+  CheckFrame(reference, gray, -1);
   KeyframeDecision decision;
-  if (keyframe_pyramid_.empty()) {
-    MakeKeyframe(gray);
+  if (reference == nullptr) {
     decision.is_keyframe = true;
     decision.reason = "first frame";
     return decision;
   }
-  if (gray.size() != keyframe_size_) {
-    VGGT_SLAM_THROW_INPUT("keyframe selection, frame "
-                          << frame << ": size " << gray.cols << "x" << gray.rows
-                          << " differs from the keyframe's "
-                          << keyframe_size_.width << "x"
-                          << keyframe_size_.height);
-  }
-  if (!keyframe_corners_.empty()) {
-    // The buffers are members so that their memory is reused frame after
-    // frame; the frame's pyramid may view `gray` (used only in this call).
+  if (!reference->corners.empty()) {
+    // The frame's pyramid may view `gray` (used only in this call).
+    std::vector<cv::Mat> frame_pyramid;
+    std::vector<cv::Point2f> tracked;
+    std::vector<uchar> status;
     cv::buildOpticalFlowPyramid(
-        gray, frame_pyramid_, LkWindow(), options_.lk_max_level, false);
+        gray, frame_pyramid, LkWindow(), options_.lk_max_level, false);
     cv::calcOpticalFlowPyrLK(
-        keyframe_pyramid_,
-        frame_pyramid_,
-        keyframe_corners_,
-        tracked_,
-        status_,
+        reference->pyramid,
+        frame_pyramid,
+        reference->corners,
+        tracked,
+        status,
         // The tracking error is not used; asking for none skips a pass over
         // every window at level 0 (statuses and tracks are the same).
         cv::noArray(),
@@ -105,10 +94,10 @@ KeyframeDecision KeyframeSelector::Process(const cv::Mat& gray) {
                          options_.lk_max_iterations,
                          options_.lk_epsilon));
     double disparity_sum = 0.0;
-    for (size_t i = 0; i < status_.size(); ++i) {
-      if (status_[i] == 0) continue;
+    for (size_t i = 0; i < status.size(); ++i) {
+      if (status[i] == 0) continue;
       ++decision.num_tracked;
-      disparity_sum += cv::norm(tracked_[i] - keyframe_corners_[i]);
+      disparity_sum += cv::norm(tracked[i] - reference->corners[i]);
     }
     if (decision.num_tracked > 0) {
       decision.mean_disparity_px = disparity_sum / decision.num_tracked;
@@ -122,8 +111,36 @@ KeyframeDecision KeyframeSelector::Process(const cv::Mat& gray) {
     return decision;
   }
   decision.is_keyframe = true;
-  MakeKeyframe(gray);
   return decision;
+}
+
+void KeyframeSelector::Commit(const cv::Mat& gray,
+                              const KeyframeDecision& decision) {
+  ++num_frames_;
+  if (!decision.is_keyframe) return;
+  auto reference = std::make_shared<KeyframeReference>();
+  reference->size = gray.size();
+  cv::goodFeaturesToTrack(gray,
+                          reference->corners,
+                          options_.max_corners,
+                          options_.corner_quality,
+                          options_.corner_min_distance_px,
+                          cv::noArray(),
+                          options_.corner_block_size);
+  // Every later frame tracks from this keyframe: building its pyramid and
+  // Scharr derivatives once gives calcOpticalFlowPyrLK what it would
+  // otherwise rebuild from the image on every call (the same values: its
+  // own internal pyramid uses these borders). Copied, not a view of `gray`.
+  cv::buildOpticalFlowPyramid(gray,
+                              reference->pyramid,
+                              LkWindow(),
+                              options_.lk_max_level,
+                              /*withDerivatives=*/true,
+                              cv::BORDER_REFLECT_101,
+                              cv::BORDER_CONSTANT,
+                              /*tryReuseInputImage=*/false);
+  reference_ = std::move(reference);
+  ++num_keyframes_;
 }
 
 }  // namespace vggt_slam

@@ -2,7 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <deque>
 #include <fstream>
+#include <future>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -173,6 +175,89 @@ TEST(KeyframeSelectorTest, RealSequencesKeepTheRecordedDecisions) {
     num_keyframes += decision.is_keyframe ? 1 : 0;
   }
   EXPECT_EQ(num_keyframes, 18);
+}
+
+TEST(KeyframeSelectorTest, FramesEvaluatedAheadGetTheSequentialDecisions) {
+  // What reconstruct's reading side does: up to four frames are tracked at
+  // once, on other threads, against the keyframe that is the last one when
+  // they start; a frame whose keyframe has been superseded by the time its
+  // turn comes is evaluated again. The decisions must be Process's, to the
+  // last bit of the disparity.
+  std::vector<ImageU8> frames;
+  for (const RecordedDecision& recorded : ReadRecordedDecisions()) {
+    if (recorded.sequence != "sevenscenes_redkitchen") continue;
+    frames.push_back(ReadGrayImage(testing::SharedPath(
+        "data/" + recorded.sequence + "/" + recorded.image)));
+  }
+  ASSERT_EQ(frames.size(), 150u);
+  const auto view = [&](size_t i) {
+    return cv::Mat(frames[i].height,
+                   frames[i].width,
+                   CV_8UC1,
+                   const_cast<uint8_t*>(frames[i].pixels.data()));
+  };
+  KeyframeSelector sequential;
+  KeyframeSelector ahead;
+  struct Pending {
+    size_t frame;
+    std::shared_ptr<const KeyframeReference> reference;
+    std::future<KeyframeDecision> decision;
+  };
+  std::deque<Pending> window;
+  size_t next = 0;
+  int num_evaluated_again = 0;
+  const auto launch = [&](size_t frame) {
+    std::shared_ptr<const KeyframeReference> reference = ahead.reference();
+    std::future<KeyframeDecision> decision =
+        std::async(std::launch::async, [&ahead, &view, frame, reference] {
+          return ahead.Evaluate(reference.get(), view(frame));
+        });
+    return Pending{frame, std::move(reference), std::move(decision)};
+  };
+  for (size_t i = 0; i < frames.size(); ++i) {
+    while (next < frames.size() && window.size() < 4) {
+      window.push_back(launch(next++));
+    }
+    Pending pending = std::move(window.front());
+    window.pop_front();
+    ASSERT_EQ(pending.frame, i);
+    KeyframeDecision decision = pending.decision.get();
+    if (pending.reference != ahead.reference()) {
+      decision = ahead.Evaluate(ahead.reference().get(), view(i));
+      ++num_evaluated_again;
+    }
+    ahead.Commit(view(i), decision);
+    const KeyframeDecision expected = sequential.Process(view(i));
+    EXPECT_EQ(decision.is_keyframe, expected.is_keyframe) << i;
+    EXPECT_EQ(decision.reason, expected.reason) << i;
+    EXPECT_EQ(decision.num_tracked, expected.num_tracked) << i;
+    EXPECT_EQ(decision.mean_disparity_px, expected.mean_disparity_px) << i;
+  }
+  EXPECT_EQ(ahead.num_frames(), 150);
+  EXPECT_EQ(ahead.num_keyframes(), sequential.num_keyframes());
+  // Each keyframe supersedes the frames already launched behind it.
+  EXPECT_GT(num_evaluated_again, 0);
+}
+
+TEST(KeyframeSelectorTest, EvaluateLeavesTheSelectorAsItWas) {
+  const cv::Mat canvas = TexturedCanvas(800, 320);
+  KeyframeSelector selector;
+  selector.Process(Window(canvas, 0));
+  const std::shared_ptr<const KeyframeReference> reference =
+      selector.reference();
+  const KeyframeDecision far =
+      selector.Evaluate(reference.get(), Window(canvas, 200));
+  EXPECT_TRUE(far.is_keyframe);
+  EXPECT_EQ(far.reason, "disparity");
+  EXPECT_EQ(selector.reference(), reference);
+  EXPECT_EQ(selector.num_frames(), 1);
+  EXPECT_EQ(selector.num_keyframes(), 1);
+  // Committing the decision makes the frame the reference.
+  selector.Commit(Window(canvas, 200), far);
+  EXPECT_NE(selector.reference(), reference);
+  EXPECT_EQ(selector.num_keyframes(), 2);
+  EXPECT_THROW(selector.Evaluate(reference.get(), cv::Mat(10, 10, CV_8UC1)),
+               InputError);
 }
 
 }  // namespace

@@ -404,6 +404,7 @@ json RunFingerprint(const ReconstructOptions& options,
                           "output_path",
                           "resume",
                           "prefetch_submaps",
+                          "reading_threads",
                           "exports",
                           "export_loop_plots"}) {
     settings.erase(key);

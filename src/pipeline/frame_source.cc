@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <set>
 #include <sstream>
 
 #include "vggt_slam/io/image.h"
@@ -58,30 +59,37 @@ class ImageListSource : public FrameSource {
 
   bool Next(SourceFrame* frame) override {
     if (next_ >= num_expected()) return false;
-    current_ = next_++;
-    const InputImage& image = input_.images[current_];
-    frame->input_index = current_;
+    const InputImage& image = input_.images[next_];
+    frame->input_index = next_++;
     frame->name = image.name;
     frame->path = image.path;
     frame->timestamp_s = image.timestamp_s;
+    frame->decoded = false;
+    frame->gray = ImageU8();
     frame->error.clear();
+    return true;
+  }
+
+  void Decode(SourceFrame* frame) const override {
+    if (frame->decoded) return;
     try {
-      frame->gray = ReadGrayImage(image.path);
+      frame->gray = ReadGrayImage(frame->path);
     } catch (const InputError& error) {
       frame->gray = ImageU8();
       frame->error = error.what();
     }
-    return true;
+    frame->decoded = true;
   }
 
-  ImageU8 Colour() override { return ReadImage(ImageFile()); }
+  ImageU8 Colour(const SourceFrame& frame) const override {
+    return ReadImage(frame.path);
+  }
 
-  fs::path ImageFile() override { return input_.images.at(current_).path; }
+  fs::path ImageFile(const SourceFrame& frame) override { return frame.path; }
 
  private:
   ImageInputList input_;
   int next_ = 0;
-  int current_ = -1;
 };
 
 class VideoSource : public FrameSource {
@@ -181,24 +189,26 @@ class VideoSource : public FrameSource {
     frame->name = VideoFrameName(reader_.index());
     frame->path = reader_.path();
     frame->timestamp_s = reader_.timestamp_s();
+    frame->decoded = true;
     frame->gray = reader_.Gray();
     frame->error.clear();
-    colour_ = ImageU8();
-    written_ = false;
+    // Frames are decided on after later ones are read: the pixels travel
+    // with the frame.
+    frame->colour = reader_.Colour();
     return true;
   }
 
-  ImageU8 Colour() override {
-    if (colour_.empty()) colour_ = reader_.Colour();
-    return colour_;
+  void Decode(SourceFrame*) const override {}
+
+  ImageU8 Colour(const SourceFrame& frame) const override {
+    return frame.colour;
   }
 
-  fs::path ImageFile() override {
-    const fs::path path = frames_dir_ / VideoFrameName(reader_.index());
-    if (!written_) {
+  fs::path ImageFile(const SourceFrame& frame) override {
+    const fs::path path = frames_dir_ / frame.name;
+    if (written_.insert(frame.input_index).second) {
       CreateWritableDirectory(frames_dir_);
-      WriteImage(path, Colour());
-      written_ = true;
+      WriteImage(path, frame.colour);
     }
     return path;
   }
@@ -210,8 +220,7 @@ class VideoSource : public FrameSource {
   fs::path frames_dir_;
   int first_video_index_ = 0;
   int num_kept_ = 0;
-  ImageU8 colour_;  // of the current frame, once asked for
-  bool written_ = false;
+  std::set<int> written_;  // input frames written under frames_dir_
 };
 
 }  // namespace

@@ -19,14 +19,17 @@
 
 namespace vggt_slam {
 
-// One input frame, decoded grey.
+// One input frame. Next() fills in where it comes from; the grey pixels are
+// there after Decode().
 struct SourceFrame {
   int input_index = -1;  // position in the input, after the stride
   std::string name;      // the image's name; a video frame's frame_NNNNNN.png
   std::filesystem::path path;  // the image file, or the video (for messages)
   double timestamp_s = 0.0;
+  bool decoded = false;
   ImageU8 gray;       // empty when `error` is set
   std::string error;  // why an image file does not decode (it is skipped)
+  ImageU8 colour;     // a video frame's decoded pixels (kept for keyframes)
 };
 
 class FrameSource {
@@ -53,14 +56,18 @@ class FrameSource {
   // keyframe of a resumed run).
   virtual void Start(int first_input) = 0;
   // The next frame; false after the last. A video that ends early ends
-  // here (Summarize reports it); an image file that does not decode comes
-  // back with `error` set.
+  // here (Summarize reports it). A video frame comes decoded; an image file
+  // is decoded by Decode, so that several can be decoded at once.
   virtual bool Next(SourceFrame* frame) = 0;
-  // The frame last returned by Next, in colour (decoded again from an image
-  // file; a video frame's decoded pixels) and as an image file (a video
-  // frame is written under OUT/frames/ on the first call).
-  virtual ImageU8 Colour() = 0;
-  virtual std::filesystem::path ImageFile() = 0;
+  // Decodes a frame of Next in grey, unless it is already: `error` tells
+  // why an image file does not decode. Safe to call from several threads
+  // at once, on distinct frames.
+  virtual void Decode(SourceFrame* frame) const = 0;
+  // A frame of Next in colour (decoded again from an image file; a video
+  // frame's decoded pixels) and as an image file (a video frame is written
+  // under OUT/frames/ on the first call).
+  virtual ImageU8 Colour(const SourceFrame& frame) const = 0;
+  virtual std::filesystem::path ImageFile(const SourceFrame& frame) = 0;
 };
 
 // The source --image_path or --video_path of `options` names. Throws

@@ -61,16 +61,22 @@ TEST(FrameSourceTest, OnlyFramesAskedForAreWrittenOnceAsPng) {
       VideoOptions(testing::SmallSevenScenesVideo(), 1);
   const std::unique_ptr<FrameSource> source = OpenFrameSource(options);
   source->Start(0);
-  SourceFrame frame;
-  ASSERT_TRUE(source->Next(&frame));
-  ASSERT_TRUE(source->Next(&frame));
-  const fs::path path = source->ImageFile();
+  // A frame is written when asked for, from its own pixels, also after
+  // later frames have been read (the keyframe decision comes after them).
+  SourceFrame first;
+  SourceFrame second;
+  ASSERT_TRUE(source->Next(&first));
+  ASSERT_TRUE(source->Next(&second));
+  SourceFrame third;
+  ASSERT_TRUE(source->Next(&third));
+  const fs::path path = source->ImageFile(second);
   EXPECT_EQ(path, options.output_path / "frames" / "frame_000001.png");
-  EXPECT_EQ(source->ImageFile(), path);
+  EXPECT_EQ(source->ImageFile(second), path);
   const ImageU8 written = ReadImage(path);
-  EXPECT_EQ(written.pixels, source->Colour().pixels);
-  EXPECT_EQ(ToGray(written).pixels, frame.gray.pixels);
-  ASSERT_TRUE(source->Next(&frame));
+  EXPECT_EQ(written.pixels, source->Colour(second).pixels);
+  EXPECT_EQ(ToGray(written).pixels, second.gray.pixels);
+  EXPECT_NE(second.gray.pixels, third.gray.pixels);
+  ASSERT_TRUE(source->Next(&third));
   int files = 0;
   for (const auto& entry :
        fs::directory_iterator(options.output_path / "frames")) {
@@ -93,7 +99,7 @@ TEST(FrameSourceTest, VideoResumesAtACachedFrame) {
     const std::unique_ptr<FrameSource> source = OpenFrameSource(options);
     source->Start(0);
     for (int i = 0; i <= 4; ++i) ASSERT_TRUE(source->Next(&first_run));
-    cached_file = source->ImageFile();
+    cached_file = source->ImageFile(first_run);
   }
   const std::unique_ptr<FrameSource> source = OpenFrameSource(options);
   FramePrediction cached;
@@ -175,11 +181,19 @@ TEST(FrameSourceTest, ImageFolderGivesItsFilesAndSkipsUndecodableOnes) {
   source->Start(0);
   SourceFrame frame;
   ASSERT_TRUE(source->Next(&frame));
+  // Image files are decoded by Decode (on the reading threads), once.
+  EXPECT_FALSE(frame.decoded);
+  EXPECT_TRUE(frame.gray.empty());
+  source->Decode(&frame);
+  EXPECT_TRUE(frame.decoded);
   EXPECT_TRUE(frame.error.empty());
-  EXPECT_EQ(source->ImageFile(), folder / "frame-000000.color.jpg");
-  EXPECT_EQ(ToGray(source->Colour()).width, frame.gray.width);
+  EXPECT_EQ(source->ImageFile(frame), folder / "frame-000000.color.jpg");
+  EXPECT_EQ(ToGray(source->Colour(frame)).width, frame.gray.width);
   ASSERT_TRUE(source->Next(&frame));
+  EXPECT_TRUE(frame.error.empty());
+  source->Decode(&frame);
   EXPECT_FALSE(frame.error.empty());
+  EXPECT_TRUE(frame.gray.empty());
   EXPECT_FALSE(source->Next(&frame));
   FramePrediction cached;
   cached.image_name = "frame-000001.color.jpg";

@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <deque>
 #include <exception>
 #include <functional>
+#include <future>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/core/mat.hpp>
@@ -18,6 +20,7 @@
 #include "loop_closer.h"
 #include "run_plan.h"
 #include "vggt_slam/backend/reconstruction.h"
+#include "vggt_slam/frontend/keyframes.h"
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/io/video.h"
 #include "vggt_slam/nn/precision.h"
@@ -671,65 +674,153 @@ void Pipeline::ReplayCache(int num_cached) {
           cache_dir_.string());
 }
 
+namespace {
+
+// A frame read ahead of the keyframe decisions, decoded and tracked on a
+// thread of its own.
+struct FrameAhead {
+  SourceFrame frame;
+  // The keyframe it is tracked against; nullptr: none yet.
+  std::shared_ptr<const KeyframeReference> reference;
+  // Whether `decision` is the frame's against `reference` (not when the
+  // frame does not decode or has another size).
+  bool evaluated = false;
+  KeyframeDecision decision;
+  double decoding_s = 0.0;
+  double tracking_s = 0.0;  // every evaluation of the frame
+  // Last, so that it is destroyed (waiting for the work) first.
+  std::future<void> work;
+};
+
+int NumReadingThreads(int option) {
+  if (option > 0) return option;
+  const int cores = static_cast<int>(std::thread::hardware_concurrency());
+  return std::clamp(cores, 1, 8);
+}
+
+cv::Mat GrayView(const ImageU8& gray) {
+  return cv::Mat(gray.height,
+                 gray.width,
+                 CV_8UC1,
+                 const_cast<uint8_t*>(gray.pixels.data()));
+}
+
+}  // namespace
+
 void Pipeline::SelectKeyframes(int first_input,
                                int resumed_input,
                                int num_keyframes,
                                ReadingTally* tally,
                                const KeyframeCallback& on_keyframe) {
+  // Every frame is tracked against the last keyframe only. So the frames
+  // after a keyframe are decoded and tracked several at once, speculatively,
+  // and decided on in input order; when one becomes a keyframe, those
+  // already tracked behind it are tracked again against it. The decisions
+  // are the sequential ones, whatever the number of threads.
   std::unique_ptr<KeyframeSelector> selector;
-  int keyframe_width = 0;
-  int keyframe_height = 0;
+  const auto launch = [this, &selector](FrameAhead* ahead) {
+    ahead->reference = selector ? selector->reference() : nullptr;
+    ahead->work = std::async(
+        std::launch::async, [this, ahead, evaluate = selector.get()] {
+          Timer timer;
+          SourceFrame& frame = ahead->frame;
+          if (!frame.decoded) {
+            source_->Decode(&frame);
+            const ImageU8& gray = frame.gray;
+            if (frame.error.empty() && (gray.width < kMinImageSidePx ||
+                                        gray.height < kMinImageSidePx)) {
+              std::ostringstream error;
+              error << "image " << frame.path.string() << " is " << gray.width
+                    << "x" << gray.height << " px; at least " << kMinImageSidePx
+                    << " px per side are needed";
+              frame.error = error.str();
+            }
+            ahead->decoding_s = timer.ElapsedSeconds();
+            timer.Restart();
+          }
+          ahead->evaluated = false;
+          if (!frame.error.empty() || ahead->reference == nullptr ||
+              frame.gray.width != ahead->reference->size.width ||
+              frame.gray.height != ahead->reference->size.height) {
+            return;
+          }
+          ahead->decision =
+              evaluate->Evaluate(ahead->reference.get(), GrayView(frame.gray));
+          ahead->evaluated = true;
+          ahead->tracking_s += timer.ElapsedSeconds();
+        });
+  };
+  std::deque<std::unique_ptr<FrameAhead>> window;
+  const size_t window_size =
+      static_cast<size_t>(NumReadingThreads(options_.reading_threads));
+  bool input_left = true;
+  const auto refill = [&] {
+    while (input_left && window.size() < window_size) {
+      auto ahead = std::make_unique<FrameAhead>();
+      input_left = source_->Next(&ahead->frame);
+      if (!input_left) break;
+      launch(ahead.get());
+      window.push_back(std::move(ahead));
+    }
+  };
+  // After a new keyframe: what is in flight behind it was tracked against
+  // the one before (and may use the selector about to be replaced).
+  const auto wait_for_window = [&] {
+    for (const auto& ahead : window) ahead->work.wait();
+  };
   source_->Start(first_input);
-  SourceFrame input;
-  // Grey for tracking; colour is decoded for keyframes only.
-  for (Timer timer; source_->Next(&input); timer.Restart()) {
+  for (refill(); !window.empty(); refill()) {
+    const std::unique_ptr<FrameAhead> ahead = std::move(window.front());
+    window.pop_front();
+    ahead->work.get();
+    const SourceFrame& input = ahead->frame;
     const int i = input.input_index;
     const bool resumed_keyframe = i == resumed_input;
-    const ImageU8& image = input.gray;
-    if (input.error.empty() &&
-        (image.width < kMinImageSidePx || image.height < kMinImageSidePx)) {
-      std::ostringstream error;
-      error << "image " << input.path.string() << " is " << image.width << "x"
-            << image.height << " px; at least " << kMinImageSidePx
-            << " px per side are needed";
-      input.error = error.str();
-    }
+    tally->image_reading_s += ahead->decoding_s;
+    tally->keyframe_selection_s += ahead->tracking_s;
     if (!input.error.empty()) {
       if (resumed_keyframe) {
         VGGT_SLAM_THROW_INPUT("cannot resume: the last cached keyframe "
                               << input.path.string()
                               << " is unreadable now: " << input.error);
       }
-      tally->image_reading_s += timer.ElapsedSeconds();
       LogWarning("skipping " + input.path.string() + ": " + input.error);
       tally->unreadable.push_back(input.path.string() + ": " + input.error);
       progress_->Update(i + 1, StatusLine());
       continue;
     }
-    tally->image_reading_s += timer.ElapsedSeconds();
-    timer.Restart();
     if (!resumed_keyframe) ++tally->num_frames_read;
-    const cv::Mat gray(image.height,
-                       image.width,
-                       CV_8UC1,
-                       const_cast<uint8_t*>(image.pixels.data()));
+    const ImageU8& image = input.gray;
+    const cv::Mat gray = GrayView(image);
+    Timer timer;
+    KeyframeDecision decision;
+    const std::shared_ptr<const KeyframeReference> reference =
+        selector ? selector->reference() : nullptr;
     // A change of image size cannot be tracked: it starts a new keyframe.
-    if (selector == nullptr || image.width != keyframe_width ||
-        image.height != keyframe_height) {
+    if (reference == nullptr || image.width != reference->size.width ||
+        image.height != reference->size.height) {
       if (selector != nullptr) {
         LogVerbose("reconstruct: " + input.name +
                    " changes the image size; it becomes a keyframe");
       }
+      wait_for_window();
       selector = std::make_unique<KeyframeSelector>(options_.keyframes);
+      decision = selector->Process(gray);
+    } else {
+      decision = ahead->evaluated && ahead->reference == reference
+                     ? ahead->decision
+                     : selector->Evaluate(reference.get(), gray);
+      selector->Commit(gray, decision);
     }
-    const KeyframeDecision decision = selector->Process(gray);
+    if (decision.is_keyframe) {
+      wait_for_window();
+      for (const auto& later : window) launch(later.get());
+    }
     tally->keyframe_selection_s += timer.ElapsedSeconds();
     if (decision.is_keyframe) {
-      keyframe_width = image.width;
-      keyframe_height = image.height;
       timer.Restart();
       // A video frame's image file is written here.
-      const fs::path path = source_->ImageFile();
+      const fs::path path = source_->ImageFile(input);
       tally->image_reading_s += timer.ElapsedSeconds();
       // A resumed run restarts on its last cached keyframe, the overlap
       // frame of the next submap, already known.
@@ -746,7 +837,7 @@ void Pipeline::SelectKeyframes(int first_input,
           resumed_keyframe,
           [&] {
             const Timer colour_timer;
-            ImageU8 colour = source_->Colour();
+            ImageU8 colour = source_->Colour(input);
             tally->image_reading_s += colour_timer.ElapsedSeconds();
             return colour;
           });
@@ -1084,6 +1175,10 @@ bool ReconstructOptions::Check(std::string* why) const {
                                "--prefetch_submaps",
                                prefetch_submaps,
                                "in [0, 64]");
+  VGGT_SLAM_CHECK_OPTION_NAMED(reading_threads >= 0 && reading_threads <= 256,
+                               "--reading_threads",
+                               reading_threads,
+                               "in [0, 256]");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       camera_model != CameraModel::kKnown ||
           (intrinsics[0] > 0.0 && intrinsics[1] > 0.0),

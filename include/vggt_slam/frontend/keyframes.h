@@ -8,6 +8,7 @@
 // image as given, i.e. the original resolution).
 #pragma once
 
+#include <memory>
 #include <opencv2/core/mat.hpp>
 #include <opencv2/core/types.hpp>
 #include <string>
@@ -50,7 +51,18 @@ struct KeyframeDecision {
   std::string reason;
 };
 
-// Incremental selector: feed every frame of a sequence in order.
+// What later frames are tracked against: a keyframe's corners and its LK
+// pyramid with derivatives, built once per keyframe. Never changed once
+// made, so that several frames can be tracked against it at once.
+struct KeyframeReference {
+  cv::Size size;
+  std::vector<cv::Point2f> corners;
+  std::vector<cv::Mat> pyramid;
+};
+
+// Incremental selector: feed every frame of a sequence in order, either
+// through Process or, to track several frames at once, through Evaluate
+// (any thread) and Commit (in order).
 class KeyframeSelector {
  public:
   // Throws InputError when the options fail Check().
@@ -59,24 +71,35 @@ class KeyframeSelector {
 
   // `gray`: 8-bit single-channel image. Throws InputError when it is empty,
   // of another type, or of another size than the current keyframe.
+  // Commit(gray, Evaluate(reference().get(), gray)).
   KeyframeDecision Process(const cv::Mat& gray);
+
+  // The last keyframe's reference; nullptr before the first frame.
+  const std::shared_ptr<const KeyframeReference>& reference() const {
+    return reference_;
+  }
+  // The decision for `gray` when `reference` (nullptr: none yet) is the last
+  // keyframe. Every frame depends only on the last keyframe, so frames after
+  // it can be evaluated concurrently: this may be called from several
+  // threads at once. Throws InputError as Process does.
+  KeyframeDecision Evaluate(const KeyframeReference* reference,
+                            const cv::Mat& gray) const;
+  // Takes the frame's decision, which must be Evaluate(reference().get(),
+  // gray): counts the frame and, for a keyframe, makes it the reference.
+  void Commit(const cv::Mat& gray, const KeyframeDecision& decision);
 
   int num_frames() const { return num_frames_; }
   int num_keyframes() const { return num_keyframes_; }
 
  private:
-  void MakeKeyframe(const cv::Mat& gray);
+  // `frame`: the frame's index for the message, or -1.
+  void CheckFrame(const KeyframeReference* reference,
+                  const cv::Mat& gray,
+                  int frame) const;
   cv::Size LkWindow() const;
 
   KeyframeSelectorOptions options_;
-  cv::Size keyframe_size_;
-  std::vector<cv::Point2f> keyframe_corners_;
-  // The keyframe's LK pyramid with derivatives (built once per keyframe).
-  std::vector<cv::Mat> keyframe_pyramid_;
-  // Per-frame buffers, kept to reuse their memory.
-  std::vector<cv::Mat> frame_pyramid_;
-  std::vector<cv::Point2f> tracked_;
-  std::vector<uchar> status_;
+  std::shared_ptr<const KeyframeReference> reference_;
   int num_frames_ = 0;
   int num_keyframes_ = 0;
 };

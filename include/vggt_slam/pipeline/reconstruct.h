@@ -90,6 +90,10 @@ struct ReconstructOptions {
   // of their own (--prefetch_submaps); 0: everything on one thread, one
   // stage after another. The results do not depend on it.
   int prefetch_submaps = 2;
+  // Frames decoded and tracked at once by the keyframe selection
+  // (--reading_threads), ahead of its decisions; 0: one per CPU core, at
+  // most 8. The results do not depend on it.
+  int reading_threads = 0;
   bool resume = false;
   // Which predictor runs the submaps.
   PredictorKind predictor = PredictorKind::kVggt;
