@@ -4,7 +4,8 @@
 # C++ types only. Only layers.cc, vit.cc, vggt_model.cc, weights.cc,
 # torch_device.cc, vggt.cc, salad_model.cc and salad.cc include ATen (each
 # costs a slow compile; keep that list short).
-# PE-Core and its CLIP tokenizer need ICU (Unicode properties, case mapping,
+# PE-Core (and SAM 3, whose text encoder reuses its blocks) and the CLIP
+# tokenizer need ICU (Unicode properties, case mapping,
 # normalisation) and zlib (the gzipped BPE vocabulary). An nn-only build on a
 # bare machine may lack them; it then leaves PE-Core out.
 set(nn_pe_core_sources)
@@ -20,7 +21,7 @@ endif()
 if(ICU_FOUND AND ZLIB_FOUND)
   set(VGGT_SLAM_WITH_PE_CORE ON CACHE INTERNAL "nn has PE-Core")
   set(nn_pe_core_sources html_unescape.cc clip_tokenizer.cc pe_core_config.cc
-      pe_core_model.cc pe_core.cc)
+      pe_core_model.cc pe_core.cc sam3_model.cc)
   set(nn_pe_core_deps ICU::uc ZLIB::ZLIB)
 else()
   set(VGGT_SLAM_WITH_PE_CORE OFF CACHE INTERNAL "nn has PE-Core")
@@ -32,6 +33,7 @@ vggt_slam_add_library(nn
     config_json.cc
     vggt_config.cc
     salad_config.cc
+    sam3_config.cc
     salad_input.cc
     precision.cc
     preprocess.cc
@@ -86,6 +88,8 @@ vggt_slam_add_test(nn_vggt_test SOURCES vggt_test.cc
   DEPS vggt_slam::nn torch nlohmann_json::nlohmann_json LABELS parity)
 vggt_slam_add_test(nn_salad_config_test SOURCES salad_config_test.cc
   DEPS vggt_slam::nn LABELS unit)
+vggt_slam_add_test(nn_sam3_config_test SOURCES sam3_config_test.cc
+  DEPS vggt_slam::nn LABELS unit)
 vggt_slam_add_test(nn_salad_model_test SOURCES salad_model_test.cc
   DEPS vggt_slam::nn torch LABELS parity)
 # Decodes the fixture PNGs with io.
@@ -105,4 +109,7 @@ if(VGGT_SLAM_WITH_PE_CORE)
     DEPS vggt_slam::nn torch nlohmann_json::nlohmann_json LABELS parity)
   vggt_slam_add_test(nn_pe_core_test SOURCES pe_core_test.cc
     DEPS vggt_slam::nn vggt_slam::tensorio LABELS parity)
+  # SAM 3's text encoder is built from PE-Core's text blocks.
+  vggt_slam_add_test(nn_sam3_model_test SOURCES sam3_model_test.cc
+    DEPS vggt_slam::nn torch nlohmann_json::nlohmann_json LABELS parity)
 endif()
