@@ -67,16 +67,31 @@ at::Tensor PeAttention::operator()(const at::Tensor& query,
                                    const at::Tensor& memory,
                                    const at::Tensor& rope,
                                    const at::Tensor& mask) const {
+  return Run(query, memory, memory, rope, mask);
+}
+
+at::Tensor PeAttention::Attend(const at::Tensor& query,
+                               const at::Tensor& key,
+                               const at::Tensor& value,
+                               const at::Tensor& mask) const {
+  return Run(query, key, value, {}, mask);
+}
+
+at::Tensor PeAttention::Run(const at::Tensor& query,
+                            const at::Tensor& key,
+                            const at::Tensor& value,
+                            const at::Tensor& rope,
+                            const at::Tensor& mask) const {
   const int64_t batch = query.size(0);
   const int64_t nq = query.size(1);
-  const int64_t nk = memory.size(1);
+  const int64_t nk = key.size(1);
   const at::Tensor w = in_proj_weight_;
   const at::Tensor b = in_proj_bias_;
   auto heads = [&](const at::Tensor& x, int64_t n) {
     return x.reshape({batch, n, heads_, dim_ / heads_}).transpose(1, 2);
   };
   at::Tensor q, k, v;
-  if (query.is_same(memory)) {
+  if (query.is_same(key) && key.is_same(value)) {
     // One packed projection, split into q, k, v (the reference's order).
     const std::vector<at::Tensor> qkv =
         at::linear(CastLike(query, w), w, b).chunk(3, -1);
@@ -87,9 +102,8 @@ at::Tensor PeAttention::operator()(const at::Tensor& query,
     const std::vector<at::Tensor> ws = w.chunk(3, 0);
     const std::vector<at::Tensor> bs = b.chunk(3, 0);
     q = heads(at::linear(CastLike(query, w), ws[0], bs[0]), nq);
-    const at::Tensor m = CastLike(memory, w);
-    k = heads(at::linear(m, ws[1], bs[1]), nk);
-    v = heads(at::linear(m, ws[2], bs[2]), nk);
+    k = heads(at::linear(CastLike(key, w), ws[1], bs[1]), nk);
+    v = heads(at::linear(CastLike(value, w), ws[2], bs[2]), nk);
   }
   if (rope.defined()) {
     const at::Tensor angles = rope.unsqueeze(1);  // (1, 1, N, head_dim)

@@ -26,8 +26,19 @@ class PeAttention : public Module {
                         const at::Tensor& memory,
                         const at::Tensor& rope,
                         const at::Tensor& mask) const;
+  // nn.MultiheadAttention's three inputs (B, N, dim), batch first, no RoPE;
+  // `mask` additive and broadcast to (B, heads, Nq, Nk), or undefined.
+  at::Tensor Attend(const at::Tensor& query,
+                    const at::Tensor& key,
+                    const at::Tensor& value,
+                    const at::Tensor& mask) const;
 
  private:
+  at::Tensor Run(const at::Tensor& query,
+                 const at::Tensor& key,
+                 const at::Tensor& value,
+                 const at::Tensor& rope,
+                 const at::Tensor& mask) const;
   int64_t dim_, heads_;
   at::Tensor in_proj_weight_, in_proj_bias_;
   Linear out_proj_;

@@ -32,16 +32,6 @@ const SafetensorsFile& Io() {
   return *io;
 }
 
-// The stages not ported yet: their checkpoint entries are skipped.
-const std::vector<std::string>& NotPorted() {
-  static const std::vector<std::string> prefixes = {
-      "detector.geometry_encoder.",
-      "detector.transformer.",
-      "detector.segmentation_head.",
-      "detector.dot_prod_scoring."};
-  return prefixes;
-}
-
 // The tiny model with the fixture weights, in float32.
 const Sam3Model& TinyModel() {
   static const Sam3Model* model = [] {
@@ -51,7 +41,7 @@ const Sam3Model& TinyModel() {
     LoadCheckpoint(
         m->params(),
         SafetensorsFile::Open(Sam3Fixture("sam3_tiny.weights.safetensors")),
-        NotPorted(),
+        {},
         "sam3-tiny-test",
         PeCorePlacement(at::kFloat, at::kCPU));
     return m;
@@ -92,13 +82,46 @@ TEST_P(Sam3ParityTest, TextEncoderMatchesReference) {
       p + "text.features", TinyModel().text()(tokens).transpose(0, 1), 1e-5);
 }
 
+TEST_P(Sam3ParityTest, DetectorMatchesReference) {
+  c10::InferenceMode guard;
+  const std::string p = GetParam() + ".";
+  const Sam3Model& model = TinyModel();
+  const at::Tensor tokens = FixtureTensor(Io(), p + "text.tokens");
+  EXPECT_TRUE(tokens.eq(0).to(at::kByte).equal(
+      FixtureTensor(Io(), p + "text.padding_mask")));
+  const Sam3Detection out = model.Detect(
+      model.EncodeImage(FixtureTensor(Io(), p + "input").unsqueeze(0)), tokens);
+  // The reference's sequences are sequence-first, its decoder outputs
+  // (layers, queries, batch, .).
+  ExpectClose(p + "geometry.features", out.geometry.transpose(0, 1), 1e-5);
+  ExpectClose(p + "encoder.memory", out.memory.transpose(0, 1), 1e-5);
+  ExpectClose(p + "decoder.hs", out.decoder.hs.transpose(1, 2), 1e-5);
+  ExpectClose(p + "decoder.reference_boxes",
+              out.decoder.reference_boxes.transpose(1, 2),
+              1e-5);
+  ExpectClose(p + "decoder.presence_logits",
+              out.decoder.presence_logits.unsqueeze(1),
+              1e-5);
+  ExpectClose(p + "scoring.logits", out.scores, 1e-5);
+  ExpectClose(p + "mask.pixel_embed", out.mask.pixel_embed, 1e-5);
+  ExpectClose(p + "mask.semantic_seg", out.mask.semantic_seg, 1e-5);
+  ExpectClose(p + "pred_masks", out.mask.masks, 3e-5);
+  ExpectClose(p + "pred_logits", out.logits.unsqueeze(-1), 1e-5);
+  ExpectClose(p + "pred_boxes", out.boxes, 1e-5);
+  ExpectClose(p + "pred_boxes_xyxy", Sam3BoxesToXyxy(out.boxes), 1e-5);
+  ExpectClose(p + "presence_logit", out.presence_logit.unsqueeze(-1), 1e-5);
+  ExpectClose(p + "processor.scores",
+              (out.logits.sigmoid() * out.presence_logit.sigmoid())[0],
+              1e-6);
+}
+
 INSTANTIATE_TEST_SUITE_P(Frames,
                          Sam3ParityTest,
                          ::testing::Values("frame0", "frame1"));
 
 // Every parameter of the released configuration has the official name and
-// shape, and every official entry of the ported stages exists here (the
-// complex RoPE buffers are recomputed, not loaded).
+// shape, and every official entry exists here but the complex RoPE buffers
+// (recomputed, not loaded).
 TEST(Sam3KeysTest, ReleasedConfigMatchesOfficialStateDict) {
   std::ifstream in(Sam3Fixture("sam3_keys.json"));
   ASSERT_TRUE(in) << "missing sam3_keys.json";
@@ -118,11 +141,7 @@ TEST(Sam3KeysTest, ReleasedConfigMatchesOfficialStateDict) {
   }
   int64_t expected = 0;
   for (const auto& [name, shape] : official) {
-    bool skipped = name.find(".freqs_cis") != std::string::npos;
-    for (const std::string& prefix : NotPorted()) {
-      skipped = skipped || name.rfind(prefix, 0) == 0;
-    }
-    if (skipped) continue;
+    if (name.find(".freqs_cis") != std::string::npos) continue;
     ++expected;
     EXPECT_TRUE(ours.count(name)) << name;
   }
