@@ -21,7 +21,7 @@ endif()
 if(ICU_FOUND AND ZLIB_FOUND)
   set(VGGT_SLAM_WITH_PE_CORE ON CACHE INTERNAL "nn has PE-Core")
   set(nn_pe_core_sources html_unescape.cc clip_tokenizer.cc pe_core_config.cc
-      pe_core_model.cc pe_core.cc sam3_model.cc)
+      pe_core_model.cc pe_core.cc sam3_model.cc sam3.cc)
   set(nn_pe_core_deps ICU::uc ZLIB::ZLIB)
 else()
   set(VGGT_SLAM_WITH_PE_CORE OFF CACHE INTERNAL "nn has PE-Core")
@@ -112,4 +112,7 @@ if(VGGT_SLAM_WITH_PE_CORE)
   # SAM 3's text encoder is built from PE-Core's text blocks.
   vggt_slam_add_test(nn_sam3_model_test SOURCES sam3_model_test.cc
     DEPS vggt_slam::nn torch nlohmann_json::nlohmann_json LABELS parity)
+  vggt_slam_add_test(nn_sam3_test SOURCES sam3_test.cc
+    DEPS vggt_slam::nn vggt_slam::tensorio torch nlohmann_json::nlohmann_json
+    LABELS parity)
 endif()
