@@ -219,6 +219,35 @@ TEST(Sam3DetectorTest, IgnoresTrackerEntriesAndRefusesBadFilesInOneLine) {
   EXPECT_NE(none.find("download_sam3.sh"), std::string::npos) << none;
 }
 
+// bf16 matmuls and convolutions (norms and residuals float32) run through
+// every stage and stay near float32 (measured: masks 0.097, scores 0.0027,
+// presence 6.4e-5 on the random tiny network).
+TEST(Sam3DetectorTest, RunsInBf16) {
+  Sam3Options options =
+      TinyOptions(Sam3Fixture("sam3_tiny.weights.safetensors"));
+  const Sam3Detections fp32 = Sam3Detector(options).Detect(Frame(0), Prompt(0));
+  options.precision = Precision::kBf16;
+  const Sam3Detector detector(options);
+  EXPECT_EQ(detector.Summary(), "sam3-tiny-test, cpu, bf16");
+  const Sam3Detections bf16 = detector.Detect(Frame(0), Prompt(0));
+  ASSERT_EQ(bf16.mask_logits.size(), fp32.mask_logits.size());
+  double masks = 0, scores = 0;
+  for (size_t i = 0; i < fp32.mask_logits.size(); ++i) {
+    ASSERT_TRUE(std::isfinite(bf16.mask_logits[i]));
+    masks = std::max(
+        masks, std::abs(double{bf16.mask_logits[i]} - fp32.mask_logits[i]));
+  }
+  for (size_t i = 0; i < fp32.scores.size(); ++i) {
+    scores =
+        std::max(scores, std::abs(double{bf16.scores[i]} - fp32.scores[i]));
+  }
+  std::cout << "  bf16 vs fp32: masks " << masks << ", scores " << scores
+            << ", presence " << std::abs(bf16.presence - fp32.presence) << "\n";
+  EXPECT_LT(scores, 0.01);
+  EXPECT_LT(std::abs(bf16.presence - fp32.presence), 1e-3);
+  EXPECT_LT(masks, 0.4);
+}
+
 TEST(Sam3DetectorTest, RefusesInputsOfTheWrongShape) {
   const Sam3Detector detector(
       TinyOptions(Sam3Fixture("sam3_tiny.weights.safetensors")));
