@@ -191,8 +191,10 @@ at::Tensor Sam3Vit::operator()(const at::Tensor& images) const {
 }
 
 Sam3Upsample::Sam3Upsample(const Scope& scope, int64_t in, int64_t out) {
-  scope.Add("weight", {in, out, 2, 2}, &weight, true);
-  scope.Add("bias", {out}, &bias, true);
+  // Always float32: libtorch 1.13's CPU build has no bf16 transposed
+  // convolution, and these two small layers cost little.
+  scope.Add("weight", {in, out, 2, 2}, &weight);
+  scope.Add("bias", {out}, &bias);
 }
 
 at::Tensor Sam3Upsample::operator()(const at::Tensor& x) const {

@@ -1,7 +1,10 @@
 // SAM 3's image detector (facebookresearch/sam3, sam3/model: vitdet.py,
-// necks.py, text_encoder_ve.py, position_encoding.py) in ATen. Internal to
-// src/nn. Parameter names are sam3.pt's ("detector." + the Sam3Image
-// state_dict key).
+// necks.py, text_encoder_ve.py, position_encoding.py, geometry_encoders.py,
+// encoder.py, decoder.py, model_misc.py, maskformer_segmentation.py,
+// sam3_image.py) in ATen. Internal to src/nn; the public interface is
+// vggt_slam/nn/sam3.h. Parameter names are sam3.pt's ("detector." + the
+// Sam3Image state_dict key). Sequences are batch first throughout (the
+// reference is mostly sequence first).
 #pragma once
 
 #include <memory>
@@ -72,7 +75,8 @@ class Sam3Vit : public Module {
 };
 
 // A transposed convolution with kernel = stride = 2 from `in` to `out`
-// channels (the neck's upsamplers; layers.h's keeps the channel count).
+// channels (the neck's upsamplers; layers.h's keeps the channel count),
+// float32 at every precision.
 class Sam3Upsample : public Module {
  public:
   Sam3Upsample(const Scope& scope, int64_t in, int64_t out);

@@ -20,8 +20,10 @@
 namespace vggt_slam {
 namespace {
 
-// libtorch >= 2 resizes 8-bit images with the reference's own kernel.
-constexpr bool kHasUint8Resize = TORCH_VERSION_MAJOR >= 2;
+// libtorch >= 2 resizes 8-bit images with the reference's own kernel and
+// has fused attention; 1.13 uses Pillow's resize and an explicit softmax
+// (kept in bf16 at bf16).
+constexpr bool kLibtorch2 = TORCH_VERSION_MAJOR >= 2;
 
 std::filesystem::path Sam3Fixture(const std::string& name) {
   return testing::SourceDir() / "tests/fixtures/sam3" / name;
@@ -86,7 +88,7 @@ TEST(Sam3PreprocessTest, MatchesTheOfficialTransform) {
     std::cout << "  " << key << " max abs error = " << error << "\n";
     // README: 1.2e-7 (the same uint8 kernel); on libtorch 1.13 Pillow's
     // resize, one 8-bit level (2 / 255) off in a few values.
-    EXPECT_LE(error, kHasUint8Resize ? 1e-6 : 2.0 / 255 + 1e-6);
+    EXPECT_LE(error, kLibtorch2 ? 1e-6 : 2.0 / 255 + 1e-6);
   }
   EXPECT_THROW(Sam3Preprocess({}, 168), InputError);
 }
@@ -148,7 +150,7 @@ TEST_P(Sam3DetectorTest, DetectionsMatchTheReference) {
     // With libtorch 1.13's Pillow resize, a few one-level pixel differences
     // move the random tiny network's outputs (README).
     const Errors raw = Compare(detector.Detect(Frame(i), Prompt(i)), p);
-    const double scale = kHasUint8Resize ? 1 : 1000;
+    const double scale = kLibtorch2 ? 1 : 1000;
     EXPECT_LT(raw.masks, 3e-5 * scale);
     EXPECT_LT(raw.boxes, 1e-6 * scale);
     EXPECT_LT(raw.scores, 1e-6 * scale);
@@ -220,8 +222,9 @@ TEST(Sam3DetectorTest, IgnoresTrackerEntriesAndRefusesBadFilesInOneLine) {
 }
 
 // bf16 matmuls and convolutions (norms and residuals float32) run through
-// every stage and stay near float32 (measured: masks 0.097, scores 0.0027,
-// presence 6.4e-5 on the random tiny network).
+// every stage and stay near float32 (measured on the random tiny network:
+// masks 0.086, scores 0.0027, presence 6.4e-5; libtorch 1.13: 0.43, 0.0050,
+// 0.0020).
 TEST(Sam3DetectorTest, RunsInBf16) {
   Sam3Options options =
       TinyOptions(Sam3Fixture("sam3_tiny.weights.safetensors"));
@@ -243,9 +246,9 @@ TEST(Sam3DetectorTest, RunsInBf16) {
   }
   std::cout << "  bf16 vs fp32: masks " << masks << ", scores " << scores
             << ", presence " << std::abs(bf16.presence - fp32.presence) << "\n";
-  EXPECT_LT(scores, 0.01);
-  EXPECT_LT(std::abs(bf16.presence - fp32.presence), 1e-3);
-  EXPECT_LT(masks, 0.4);
+  EXPECT_LT(scores, kLibtorch2 ? 0.01 : 0.02);
+  EXPECT_LT(std::abs(bf16.presence - fp32.presence), kLibtorch2 ? 1e-3 : 0.01);
+  EXPECT_LT(masks, kLibtorch2 ? 0.3 : 1.5);
 }
 
 TEST(Sam3DetectorTest, RefusesInputsOfTheWrongShape) {
