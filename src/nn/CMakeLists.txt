@@ -37,6 +37,7 @@ vggt_slam_add_library(nn
     salad_input.cc
     precision.cc
     preprocess.cc
+    renamed_tensors.cc
     match_score.cc
     vggt_files.cc
     layers.cc
@@ -79,6 +80,8 @@ if(NOT VGGT_SLAM_NN_ONLY)
     DEPS vggt_slam::nn vggt_slam::io LABELS parity)
 endif()
 vggt_slam_add_test(nn_weights_test SOURCES weights_test.cc DEPS vggt_slam::nn torch LABELS unit)
+vggt_slam_add_test(nn_renamed_tensors_test SOURCES renamed_tensors_test.cc
+  DEPS vggt_slam::nn vggt_slam::tensorio LABELS unit)
 vggt_slam_add_test(nn_torch_compat_test SOURCES torch_compat_test.cc DEPS vggt_slam::nn torch LABELS unit)
 vggt_slam_add_test(nn_torch_device_test SOURCES torch_device_test.cc DEPS vggt_slam::nn torch LABELS unit)
 vggt_slam_add_test(nn_vit_test SOURCES vit_test.cc DEPS vggt_slam::nn torch LABELS parity)

@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstring>
-#include <map>
 
 #include "pe_core_model.h"
+#include "renamed_tensors.h"
 #include "torch_device.h"
 #include "vggt_slam/io/tensor_source.h"
 #include "vggt_slam/util/error.h"
@@ -23,45 +23,20 @@ namespace {
 // The official loader's key clean-up (pe.py load_ckpt): tensors under a
 // top-level "weights" entry ("state_dict" is unwrapped by TorchCheckpoint
 // already), and every "module." removed from the names.
-class OfficialKeys final : public TensorSource {
- public:
-  explicit OfficialKeys(std::shared_ptr<const TensorSource> file)
-      : file_(std::move(file)) {
-    const std::vector<std::string>& names = file_->names();
-    const bool nested =
-        !names.empty() &&
-        std::all_of(names.begin(), names.end(), [](const std::string& n) {
-          return StartsWith(n, "weights.");
-        });
-    for (const std::string& original : names) {
-      std::string name = nested ? original.substr(8) : original;
-      for (size_t at; (at = name.find("module.")) != std::string::npos;) {
-        name.erase(at, 7);
-      }
-      if (!original_.emplace(name, original).second) {
-        VGGT_SLAM_THROW_INPUT(file_->path().string()
-                              << ": two entries are both '" << name
-                              << "' once 'module.' is removed");
-      }
-      names_.push_back(name);
-    }
-  }
-
-  const std::filesystem::path& path() const override { return file_->path(); }
-  const std::vector<std::string>& names() const override { return names_; }
-  bool Contains(const std::string& name) const override {
-    return original_.count(name) > 0;
-  }
-  const TensorView& Get(const std::string& name) const override {
-    const auto it = original_.find(name);
-    return file_->Get(it == original_.end() ? name : it->second);
-  }
-
- private:
-  std::shared_ptr<const TensorSource> file_;
-  std::vector<std::string> names_;
-  std::map<std::string, std::string> original_;
-};
+std::shared_ptr<const TensorSource> OfficialKeys(
+    std::shared_ptr<const TensorSource> file) {
+  const bool nested = nn::AllNamesStartWith(*file, "weights.");
+  return std::make_shared<const nn::RenamedTensors>(
+      std::move(file),
+      [nested](const std::string& original) {
+        std::string name = nested ? original.substr(8) : original;
+        for (size_t at; (at = name.find("module.")) != std::string::npos;) {
+          name.erase(at, 7);
+        }
+        return name;
+      },
+      "'module.' is removed");
+}
 
 // 64-bit FNV-1a.
 class Fnv1a {
@@ -171,8 +146,7 @@ PeCoreEncoder::PeCoreEncoder(const PeCoreOptions& options)
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
   impl.placement = nn::ResolvePlacement(options.device, options.precision);
   impl.model = std::make_unique<nn::PeCoreModel>(impl.config);
-  const auto file =
-      std::make_shared<const OfficialKeys>(OpenTensorFile(options.model_path));
+  const auto file = OfficialKeys(OpenTensorFile(options.model_path));
   const nn::ParamList& params = impl.model->params();
   nn::ValidateCheckpoint(
       params, *file, impl.config.ignored_weight_prefixes, impl.config.name);

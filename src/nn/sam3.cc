@@ -4,8 +4,8 @@
 #include <c10/core/InferenceMode.h>
 
 #include <algorithm>
-#include <map>
 
+#include "renamed_tensors.h"
 #include "sam3_model.h"
 #include "torch_compat.h"
 #include "torch_device.h"
@@ -23,42 +23,19 @@ namespace {
 // the "model" dict when there is one, and of it only the detector's entries.
 // The tracker's weights and the recomputed RoPE tables (freqs_cis buffers)
 // are left out.
-class DetectorKeys final : public TensorSource {
- public:
-  explicit DetectorKeys(std::shared_ptr<const TensorSource> file)
-      : file_(std::move(file)) {
-    const std::vector<std::string>& names = file_->names();
-    const bool nested =
-        !names.empty() &&
-        std::all_of(names.begin(), names.end(), [](const std::string& n) {
-          return StartsWith(n, "model.");
-        });
-    for (const std::string& original : names) {
-      const std::string name = nested ? original.substr(6) : original;
-      if (!StartsWith(name, nn::Sam3Model::kPrefix) ||
-          name.find(".freqs_cis") != std::string::npos) {
-        continue;
-      }
-      original_.emplace(name, original);
-      names_.push_back(name);
-    }
-  }
-
-  const std::filesystem::path& path() const override { return file_->path(); }
-  const std::vector<std::string>& names() const override { return names_; }
-  bool Contains(const std::string& name) const override {
-    return original_.count(name) > 0;
-  }
-  const TensorView& Get(const std::string& name) const override {
-    const auto it = original_.find(name);
-    return file_->Get(it == original_.end() ? name : it->second);
-  }
-
- private:
-  std::shared_ptr<const TensorSource> file_;
-  std::vector<std::string> names_;
-  std::map<std::string, std::string> original_;
-};
+std::shared_ptr<const TensorSource> DetectorKeys(
+    std::shared_ptr<const TensorSource> file) {
+  const bool nested = nn::AllNamesStartWith(*file, "model.");
+  return std::make_shared<const nn::RenamedTensors>(
+      std::move(file),
+      [nested](const std::string& original) {
+        const std::string name = nested ? original.substr(6) : original;
+        const bool keep = StartsWith(name, nn::Sam3Model::kPrefix) &&
+                          name.find(".freqs_cis") == std::string::npos;
+        return keep ? name : std::string();
+      },
+      "the \"model\" dict is unwrapped");
+}
 
 // A (1, size) row of logits as sigmoid probabilities.
 std::vector<float> Probabilities(const at::Tensor& logits) {
@@ -147,8 +124,7 @@ Sam3Detector::Sam3Detector(const Sam3Options& options)
   if (options.num_threads > 0) at::set_num_threads(options.num_threads);
   impl.placement = nn::ResolvePlacement(options.device, options.precision);
   impl.model = std::make_unique<nn::Sam3Model>(impl.config);
-  const auto file =
-      std::make_shared<const DetectorKeys>(OpenTensorFile(options.model_path));
+  const auto file = DetectorKeys(OpenTensorFile(options.model_path));
   const nn::LoadStats stats =
       nn::LoadCheckpoint(impl.model->params(),
                          file,
