@@ -24,7 +24,8 @@ set(VGGT_SLAM_TORCH_FREE_TARGETS
   backend_sl4_test backend_sl4_factor_test backend_block_cholesky_test backend_alignment_test
   backend_submap_graph_test backend_reconstruction_test
   sim_noise_test sim_scene_test sim_sequence_test sim_simulator_test
-  eval_association_test eval_metrics_test eval_evaluate_test eval_plot_test)
+  eval_association_test eval_metrics_test eval_evaluate_test eval_plot_test
+  objects_box_test)
 if(VGGT_SLAM_BUILD_BENCHMARKS)
   list(APPEND VGGT_SLAM_TORCH_FREE_TARGETS backend_benchmark)
 endif()
