@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <limits>
 #include <numeric>
-#include <queue>
 #include <set>
 #include <tuple>
 
@@ -31,8 +30,8 @@ using Points = std::vector<Eigen::Vector3d>;
 // the first (the square root of a double's rounding).
 constexpr double kFlatRatio = 1e-6;
 
-// A static k-d tree over the points (median splits on the widest axis),
-// for exact k-nearest-neighbour queries.
+// A static k-d tree over the points (median splits on the widest axis,
+// leaves of up to kLeafSize points), for exact k-nearest-neighbour queries.
 class KdTree {
  public:
   explicit KdTree(const Points& points)
@@ -43,17 +42,19 @@ class KdTree {
 
   // Mean distance from point `index` to its k nearest other points.
   double MeanNeighbourDistance(int index, int k) const {
-    std::priority_queue<double> nearest;  // squared distances, worst on top
+    std::vector<double> nearest;  // squared distances, ascending, at most k
+    nearest.reserve(k + 1);
     Search(0, static_cast<int>(order_.size()), index, k, &nearest);
     double sum = 0.0;
-    const int count = static_cast<int>(nearest.size());
-    for (; !nearest.empty(); nearest.pop()) sum += std::sqrt(nearest.top());
-    return sum / count;
+    for (double d2 : nearest) sum += std::sqrt(d2);
+    return sum / static_cast<double>(nearest.size());
   }
 
  private:
+  static constexpr int kLeafSize = 8;
+
   void Build(int lo, int hi) {
-    if (hi - lo <= 1) return;
+    if (hi - lo <= kLeafSize) return;
     Eigen::Vector3d low = points_[order_[lo]];
     Eigen::Vector3d high = low;
     for (int i = lo + 1; i < hi; ++i) {
@@ -73,29 +74,33 @@ class KdTree {
     Build(mid + 1, hi);
   }
 
-  void Search(int lo,
-              int hi,
-              int query,
-              int k,
-              std::priority_queue<double>* nearest) const {
-    if (lo >= hi) return;
+  static void Offer(double d2, int k, std::vector<double>* nearest) {
+    if (static_cast<int>(nearest->size()) == k) {
+      if (d2 >= nearest->back()) return;
+      nearest->pop_back();
+    }
+    nearest->insert(std::upper_bound(nearest->begin(), nearest->end(), d2), d2);
+  }
+
+  void Search(
+      int lo, int hi, int query, int k, std::vector<double>* nearest) const {
+    const Eigen::Vector3d& q = points_[query];
+    if (hi - lo <= kLeafSize) {
+      for (int i = lo; i < hi; ++i) {
+        if (order_[i] != query) {
+          Offer((points_[order_[i]] - q).squaredNorm(), k, nearest);
+        }
+      }
+      return;
+    }
     const int mid = lo + (hi - lo) / 2;
     const int here = order_[mid];
-    const Eigen::Vector3d& q = points_[query];
-    if (here != query) {
-      const double d2 = (points_[here] - q).squaredNorm();
-      if (static_cast<int>(nearest->size()) < k) {
-        nearest->push(d2);
-      } else if (d2 < nearest->top()) {
-        nearest->pop();
-        nearest->push(d2);
-      }
-    }
-    if (hi - lo == 1) return;
+    if (here != query) Offer((points_[here] - q).squaredNorm(), k, nearest);
     const double diff = q[axis_[mid]] - points_[here][axis_[mid]];
     const bool left_first = diff < 0.0;
     Search(left_first ? lo : mid + 1, left_first ? mid : hi, query, k, nearest);
-    if (static_cast<int>(nearest->size()) < k || diff * diff < nearest->top()) {
+    if (static_cast<int>(nearest->size()) < k ||
+        diff * diff < nearest->back()) {
       Search(
           left_first ? mid + 1 : lo, left_first ? hi : mid, query, k, nearest);
     }
@@ -201,29 +206,39 @@ std::vector<Eigen::Vector2d> ConvexHull2d(std::vector<Eigen::Vector2d> pts) {
 }
 
 // The direction of one side of the minimum-area rectangle holding `pts`
-// (a rectangle of least area has a side on a hull edge), and that area.
+// (a rectangle of least area has a side on a hull edge), and that area, by
+// rotating calipers: the extreme vertices along and across each edge in
+// turn only move forward around the hull.
 Eigen::Vector2d MinAreaRectangleSide(const std::vector<Eigen::Vector2d>& pts,
                                      double* area) {
   const std::vector<Eigen::Vector2d> hull = ConvexHull2d(pts);
   *area = 0.0;
   if (hull.size() < 2) return Eigen::Vector2d::UnitX();
   if (hull.size() == 2) return (hull[1] - hull[0]).normalized();
+  const size_t m = hull.size();
+  const auto at = [&](size_t i) -> const Eigen::Vector2d& {
+    return hull[i % m];
+  };
+  // Advances `index` while the next vertex is at least as far along `d`.
+  const auto advance = [&](size_t* index, const Eigen::Vector2d& d) {
+    for (size_t steps = 0;
+         steps < m && d.dot(at(*index + 1)) >= d.dot(at(*index));
+         ++steps) {
+      ++*index;
+    }
+  };
   Eigen::Vector2d best_side = Eigen::Vector2d::UnitX();
   double best = std::numeric_limits<double>::infinity();
-  for (size_t i = 0; i < hull.size(); ++i) {
-    const Eigen::Vector2d side =
-        (hull[(i + 1) % hull.size()] - hull[i]).normalized();
-    const Eigen::Vector2d normal(-side.y(), side.x());
-    double low_s = 0.0, high_s = 0.0, low_n = 0.0, high_n = 0.0;
-    for (const Eigen::Vector2d& p : hull) {
-      const double s = side.dot(p - hull[i]);
-      const double n = normal.dot(p - hull[i]);
-      low_s = std::min(low_s, s);
-      high_s = std::max(high_s, s);
-      low_n = std::min(low_n, n);
-      high_n = std::max(high_n, n);
-    }
-    const double candidate = (high_s - low_s) * (high_n - low_n);
+  size_t far = 1, right = 1, left = 1;
+  for (size_t i = 0; i < m; ++i) {
+    const Eigen::Vector2d side = (at(i + 1) - at(i)).normalized();
+    const Eigen::Vector2d inward(-side.y(), side.x());  // the hull is CCW
+    advance(&far, inward);
+    advance(&right, side);
+    if (i == 0) left = far;  // the far side lies between right and left
+    advance(&left, -side);
+    const double candidate = (side.dot(at(right)) - side.dot(at(left))) *
+                             (inward.dot(at(far)) - inward.dot(at(i)));
     if (candidate < best) {
       best = candidate;
       best_side = side;
@@ -408,13 +423,13 @@ OrientedBox FitMinVolumeBox(const Points& points) {
     // Planar: only the plane's normal ranks boxes by their in-plane area.
     normals.resize(1);
   }
-  // Triangulated coplanar facets repeat a normal; try each once.
+  // Triangulated coplanar facets repeat a normal: try each once (to 1e-6).
   std::set<std::tuple<long long, long long, long long>> tried;
   double best = std::numeric_limits<double>::infinity();
   Eigen::Matrix3d best_axes = pca;
   for (Eigen::Vector3d normal : normals) {
     normal.normalize();
-    const Eigen::Vector3d key = 1e9 * SignCanonical(normal);
+    const Eigen::Vector3d key = 1e6 * SignCanonical(normal);
     if (!tried
              .emplace(std::llround(key.x()),
                       std::llround(key.y()),
