@@ -27,12 +27,16 @@ vggt_slam_add_library(pipeline
     float_matrix_tensor.cc
     keyframe_embeddings.cc
     query.cc
+    keyframe_geometry.cc
+    object_lifting.cc
+    detect.cc
   PUBLIC_DEPS
     vggt_slam::backend
     vggt_slam::eval
     vggt_slam::frontend
     vggt_slam::io
     vggt_slam::nn
+    vggt_slam::objects
     vggt_slam::sim
     vggt_slam::util
   PRIVATE_DEPS
@@ -87,3 +91,10 @@ vggt_slam_add_test(pipeline_batch_test SOURCES batch_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
 vggt_slam_add_test(pipeline_bounded_queue_test SOURCES bounded_queue_test.cc
   DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_keyframe_geometry_test
+  SOURCES keyframe_geometry_test.cc
+  DEPS vggt_slam::pipeline LABELS unit)
+vggt_slam_add_test(pipeline_object_lifting_test SOURCES object_lifting_test.cc
+  DEPS vggt_slam::pipeline vggt_slam::io opencv_imgcodecs LABELS unit)
+vggt_slam_add_test(pipeline_detect_test SOURCES detect_test.cc
+  DEPS vggt_slam::pipeline vggt_slam::io nlohmann_json::nlohmann_json LABELS unit)

@@ -23,6 +23,7 @@
 #include "vggt_slam/nn/precision.h"
 #include "vggt_slam/nn/preprocess.h"
 #include "vggt_slam/pipeline/keyframe_embeddings.h"
+#include "vggt_slam/pipeline/keyframe_geometry.h"
 #include "vggt_slam/pipeline/report.h"
 #include "vggt_slam/pipeline/salad_descriptor_extractor.h"
 #include "vggt_slam/pipeline/stages.h"
@@ -946,6 +947,7 @@ void Pipeline::Export() {
   const Timer timer;
   const std::vector<KeyframeCamera> cameras = KeyframeTrajectory(graph_);
   ExportInput input;
+  std::vector<KeyframeGeometry> geometry;
   for (const KeyframeCamera& camera : cameras) {
     const GraphNode& node = graph_.node(camera.node_id);
     const KeyframeInfo& info = keyframes_.at(camera.keyframe_index);
@@ -961,6 +963,17 @@ void Pipeline::Export() {
                          ? node.intrinsics
                          : camera.intrinsics;
     out.confidence_threshold = node.confidence_threshold;
+    geometry.push_back({camera.keyframe_index,
+                        info.name,
+                        fs::absolute(info.path),
+                        node.submap_index,
+                        node.frame_index,
+                        info.width,
+                        info.height,
+                        graph_.WorldFromNode(camera.node_id),
+                        camera.world_from_cam,
+                        out.intrinsics,
+                        node.confidence_threshold});
     input.cameras.push_back(std::move(out));
   }
   // Each keyframe's maps are read from the cache when the export reaches
@@ -986,6 +999,9 @@ void Pipeline::Export() {
   // The folder was checked (or is being resumed) and holds the cache now.
   exports.overwrite = true;
   result_.exports = vggt_slam::Export(input, exports, options_.output_path);
+  // After the export, so that a failed export leaves no geometry behind
+  // that refers to it.
+  WriteKeyframeGeometry(KeyframeGeometryPath(options_.output_path), geometry);
   result_.timings.export_s += timer.ElapsedSeconds();
   LogInfo("reconstruct: wrote " + result_.exports.sparse_path.string() + " (" +
           std::to_string(result_.exports.num_images) + " images, " +

@@ -1,0 +1,338 @@
+#include "vggt_slam/pipeline/detect.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "vggt_slam/geometry/rigid.h"
+#include "vggt_slam/io/image.h"
+#include "vggt_slam/pipeline/object_lifting.h"
+#include "vggt_slam/util/error.h"
+#include "vggt_slam/util/file.h"
+#include "vggt_slam/util/logging.h"
+#include "vggt_slam/util/options.h"
+#include "vggt_slam/util/string.h"
+#include "vggt_slam/util/timer.h"
+
+namespace vggt_slam {
+namespace fs = std::filesystem;
+using nlohmann::json;
+namespace {
+
+constexpr const char* kFormat = "vggt-slam-detections/1";
+// Instance colours (RGB) of the overlay, the PLY points and box edges.
+const std::array<std::array<uint8_t, 3>, 6> kPalette{{{230, 25, 75},
+                                                      {60, 180, 75},
+                                                      {0, 130, 200},
+                                                      {245, 130, 48},
+                                                      {145, 30, 180},
+                                                      {70, 240, 240}}};
+
+json Vector(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+json DetectionJson(const Detection& d) {
+  json rotation = json::array();
+  for (int r = 0; r < 3; ++r) {
+    rotation.push_back(
+        {d.box.rotation(r, 0), d.box.rotation(r, 1), d.box.rotation(r, 2)});
+  }
+  const Eigen::Vector4d q = QuaternionXyzwFromRotation(d.box.rotation);
+  return {{"image_name", d.image_name},
+          {"keyframe_index", d.keyframe_index},
+          {"instance", d.instance},
+          {"score", d.score},
+          {"presence", d.presence},
+          {"center", Vector(d.box.center)},
+          {"rotation", rotation},
+          {"quaternion_xyzw", {q.x(), q.y(), q.z(), q.w()}},
+          {"extents", Vector(d.box.extents)},
+          {"volume", d.box.Volume()},
+          {"num_points", d.points.size()},
+          {"num_mask_pixels", d.num_mask_pixels},
+          {"num_lifted", d.num_lifted},
+          {"num_outliers", d.num_outliers}};
+}
+
+template <typename T>
+void Put(const T& value, std::string* out) {
+  const size_t at = out->size();
+  out->resize(at + sizeof(T));
+  std::memcpy(out->data() + at, &value, sizeof(T));
+}
+
+// Binary little-endian PLY: every object point, then the 8 corners of each
+// box as vertices, and the box's 12 edges as an edge element between those
+// corners (Open3D's read_line_set).
+void WriteDetectionsPly(const fs::path& path,
+                        const std::vector<Detection>& detections) {
+  size_t num_points = 0;
+  for (const Detection& d : detections) num_points += d.points.size();
+  const size_t num_vertices = num_points + 8 * detections.size();
+  std::string body;
+  const auto vertex = [&](const Eigen::Vector3d& xyz,
+                          const std::array<uint8_t, 3>& rgb) {
+    for (int i = 0; i < 3; ++i) Put(static_cast<float>(xyz[i]), &body);
+    for (uint8_t c : rgb) Put(c, &body);
+  };
+  for (const Detection& d : detections) {
+    for (size_t i = 0; i < d.points.size(); ++i)
+      vertex(d.points[i], d.colors[i]);
+  }
+  for (size_t b = 0; b < detections.size(); ++b) {
+    for (const Eigen::Vector3d& corner : detections[b].box.Corners()) {
+      vertex(corner, kPalette[b % kPalette.size()]);
+    }
+  }
+  for (size_t b = 0; b < detections.size(); ++b) {
+    const int32_t first = static_cast<int32_t>(num_points + 8 * b);
+    for (const std::array<int, 2>& edge : OrientedBox::Edges()) {
+      Put(first + edge[0], &body);
+      Put(first + edge[1], &body);
+      for (uint8_t c : kPalette[b % kPalette.size()]) Put(c, &body);
+    }
+  }
+  const std::string header =
+      "ply\nformat binary_little_endian 1.0\n"
+      "comment vggt-slam detections: object points, then 8 box corners per "
+      "detection\n"
+      "element vertex " +
+      std::to_string(num_vertices) +
+      "\nproperty float x\nproperty float y\nproperty float z\n"
+      "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+      "element edge " +
+      std::to_string(12 * detections.size()) +
+      "\nproperty int vertex1\nproperty int vertex2\n"
+      "property uchar red\nproperty uchar green\nproperty uchar blue\n"
+      "end_header\n";
+  WriteFileAtomically(path, [&](std::ostream& out) { out << header << body; });
+}
+
+// One keyframe of the overlay: its image with each kept instance's mask
+// tinted and outlined, labelled with score x presence.
+cv::Mat OverlayTile(const ImageU8& image,
+                    const std::vector<KeptInstance>& kept,
+                    size_t first_colour) {
+  cv::Mat tile;
+  cv::Mat(image.height,
+          image.width,
+          CV_8UC3,
+          const_cast<uint8_t*>(image.pixels.data()))
+      .copyTo(tile);
+  for (size_t i = 0; i < kept.size(); ++i) {
+    const std::array<uint8_t, 3>& rgb =
+        kPalette[(first_colour + i) % kPalette.size()];
+    const cv::Scalar colour(rgb[0], rgb[1], rgb[2]);
+    cv::Mat mask;
+    cv::Mat(kept[i].mask.rows(),
+            kept[i].mask.cols(),
+            CV_32F,
+            const_cast<float*>(kept[i].mask.data()))
+        .convertTo(mask, CV_8U, 255.0);
+    cv::Mat tinted = tile.clone();
+    tinted.setTo(colour, mask);
+    cv::addWeighted(tile, 0.5, tinted, 0.5, 0.0, tile);
+    std::vector<std::vector<cv::Point>> contours;
+    cv::findContours(
+        mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
+    cv::drawContours(tile, contours, -1, colour, 2, cv::LINE_AA);
+    const cv::Rect bounds = cv::boundingRect(mask);
+    cv::putText(tile,
+                "#" + std::to_string(kept[i].index) + " " +
+                    FormatFixed(kept[i].score, 2) + " x " +
+                    FormatFixed(kept[i].presence, 2),
+                cv::Point(bounds.x + 4, std::max(bounds.y + 18, 18)),
+                cv::FONT_HERSHEY_SIMPLEX,
+                0.6,
+                colour,
+                2,
+                cv::LINE_AA);
+  }
+  return tile;
+}
+
+// The keyframes' tiles one above the other.
+void WriteOverlay(const fs::path& path, const std::vector<cv::Mat>& tiles) {
+  int width = 1, height = 0;
+  for (const cv::Mat& tile : tiles) {
+    width = std::max(width, tile.cols);
+    height += tile.rows;
+  }
+  ImageU8 sheet(width, std::max(height, 1), 3, 255);
+  cv::Mat canvas(sheet.height, sheet.width, CV_8UC3, sheet.pixels.data());
+  int y = 0;
+  for (const cv::Mat& tile : tiles) {
+    tile.copyTo(canvas(cv::Rect(0, y, tile.cols, tile.rows)));
+    y += tile.rows;
+  }
+  WriteImage(path, sheet);
+}
+
+}  // namespace
+
+bool InstanceFilterOptions::Check(std::string* why) const {
+  if (why != nullptr) why->clear();
+  VGGT_SLAM_CHECK_OPTION(mask_threshold > 0.0 && mask_threshold < 1.0,
+                         mask_threshold,
+                         "in (0, 1)");
+  VGGT_SLAM_CHECK_OPTION(keep_threshold >= 0.0 && keep_threshold < 1.0,
+                         keep_threshold,
+                         "in [0, 1)");
+  return true;
+}
+
+bool DetectOptions::Check(std::string* why) const {
+  if (why != nullptr) why->clear();
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      !input_path.empty(), "--input_path", "nothing", "given");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      !Trim(text).empty(), "--text", "'" + text + "'", "a non-empty text");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      !keyframes.empty(), "keyframes", "none", "at least one keyframe");
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(instances);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(outliers);
+  return true;
+}
+
+std::vector<KeptInstance> KeepInstances(const Segmentation& segmentation,
+                                        int width,
+                                        int height,
+                                        const InstanceFilterOptions& options) {
+  std::string why;
+  if (!options.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
+  // sigmoid(x) > t  <=>  x > logit(t)
+  const float logit_threshold = static_cast<float>(
+      std::log(options.mask_threshold / (1.0 - options.mask_threshold)));
+  std::vector<KeptInstance> kept;
+  for (size_t i = 0; i < segmentation.instances.size(); ++i) {
+    const SegmentedInstance& instance = segmentation.instances[i];
+    if (!(instance.score * segmentation.presence > options.keep_threshold)) {
+      continue;
+    }
+    if (instance.mask_logits.size() == 0) {
+      VGGT_SLAM_THROW_INPUT("the segmenter's instance "
+                            << i << " has an empty mask");
+    }
+    // cv::resize's bilinear mode samples at half-pixel centres, as torch's
+    // interpolate with align_corners=False.
+    cv::Mat resized;
+    cv::resize(cv::Mat(instance.mask_logits.rows(),
+                       instance.mask_logits.cols(),
+                       CV_32F,
+                       const_cast<float*>(instance.mask_logits.data())),
+               resized,
+               cv::Size(width, height),
+               0,
+               0,
+               cv::INTER_LINEAR);
+    KeptInstance out;
+    out.index = static_cast<int>(i);
+    out.score = instance.score;
+    out.presence = segmentation.presence;
+    out.mask =
+        (Eigen::Map<const ImageF>(resized.ptr<float>(), height, width).array() >
+         logit_threshold)
+            .cast<float>();
+    kept.push_back(std::move(out));
+  }
+  return kept;
+}
+
+DetectResult RunDetect(const DetectOptions& options,
+                       ObjectSegmenter& segmenter) {
+  std::string why;
+  if (!options.Check(&why)) VGGT_SLAM_THROW_INPUT(why);
+  DetectResult result;
+  result.text = options.text;
+  result.segmenter = segmenter.Describe();
+  result.box = options.box;
+  result.json_path = options.output_path.empty()
+                         ? options.input_path / "semantic" / "detections.json"
+                         : options.output_path;
+  result.ply_path = fs::path(result.json_path).replace_extension(".ply");
+  result.overlay_path = fs::path(result.json_path).replace_extension(".png");
+  if (result.json_path.has_parent_path()) {
+    CreateWritableDirectory(result.json_path.parent_path());
+  }
+
+  std::vector<cv::Mat> tiles;
+  for (const std::string& name : options.keyframes) {
+    Timer timer;
+    const KeyframeLifter lifter(options.input_path, name);
+    result.lift_s += timer.ElapsedSeconds();
+    timer.Restart();
+    const ImageU8& image = lifter.image();
+    const std::vector<KeptInstance> kept =
+        KeepInstances(segmenter.Segment(image, options.text),
+                      image.width,
+                      image.height,
+                      options.instances);
+    result.segment_s += timer.ElapsedSeconds();
+    tiles.push_back(OverlayTile(image, kept, result.detections.size()));
+    for (const KeptInstance& instance : kept) {
+      timer.Restart();
+      const LiftedPoints lifted = lifter.Lift(instance.mask);
+      result.lift_s += timer.ElapsedSeconds();
+      timer.Restart();
+      Detection detection;
+      detection.image_name = name;
+      detection.keyframe_index = lifter.keyframe().keyframe_index;
+      detection.instance = instance.index;
+      detection.score = instance.score;
+      detection.presence = instance.presence;
+      detection.num_mask_pixels = lifted.num_mask_pixels;
+      detection.num_lifted = static_cast<int>(lifted.points.size());
+      const std::vector<bool> keep =
+          InlierMask(lifted.points, options.outliers);
+      for (size_t i = 0; i < keep.size(); ++i) {
+        if (!keep[i]) continue;
+        detection.points.push_back(lifted.points[i]);
+        detection.colors.push_back(lifted.colors[i]);
+      }
+      detection.num_outliers =
+          detection.num_lifted - static_cast<int>(detection.points.size());
+      try {
+        detection.box = FitBox(detection.points, options.box);
+      } catch (const InputError& error) {
+        result.skipped.push_back(name + " instance " +
+                                 std::to_string(instance.index) + ": " +
+                                 error.what());
+        LogWarning("detect: no box for " + result.skipped.back());
+        continue;
+      }
+      result.box_s += timer.ElapsedSeconds();
+      result.detections.push_back(std::move(detection));
+    }
+  }
+
+  const std::string text_json = DetectResultJson(result);
+  WriteFileAtomically(result.json_path,
+                      [&](std::ostream& out) { out << text_json; });
+  WriteDetectionsPly(result.ply_path, result.detections);
+  WriteOverlay(result.overlay_path, tiles);
+  return result;
+}
+
+std::string DetectResultJson(const DetectResult& result) {
+  json detections = json::array();
+  for (const Detection& d : result.detections) {
+    detections.push_back(DetectionJson(d));
+  }
+  const json out = {{"format", kFormat},
+                    {"text", result.text},
+                    {"segmenter", result.segmenter},
+                    {"box", BoxMethodName(result.box)},
+                    {"detections", detections},
+                    {"skipped", result.skipped},
+                    {"ply", result.ply_path.string()},
+                    {"overlay", result.overlay_path.string()},
+                    {"timings",
+                     {{"segment_s", result.segment_s},
+                      {"lift_s", result.lift_s},
+                      {"box_s", result.box_s}}}};
+  return out.dump(2) + "\n";
+}
+
+}  // namespace vggt_slam
