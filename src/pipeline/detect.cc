@@ -110,11 +110,18 @@ void WriteDetectionsPly(const fs::path& path,
   WriteFileAtomically(path, [&](std::ostream& out) { out << header << body; });
 }
 
+cv::Scalar OverlayColour(int detection) {
+  const std::array<uint8_t, 3>& rgb = kPalette[detection % kPalette.size()];
+  return cv::Scalar(rgb[0], rgb[1], rgb[2]);  // the tile is RGB
+}
+
 // One keyframe of the overlay: its image with each kept instance's mask
-// tinted and outlined, labelled with score x presence.
+// tinted and outlined, labelled with score x presence, in the colour of its
+// detection (`detection_of`, the index into the detections; grey for an
+// instance without a box, -1).
 cv::Mat OverlayTile(const ImageU8& image,
                     const std::vector<KeptInstance>& kept,
-                    size_t first_colour) {
+                    const std::vector<int>& detection_of) {
   cv::Mat tile;
   cv::Mat(image.height,
           image.width,
@@ -122,9 +129,9 @@ cv::Mat OverlayTile(const ImageU8& image,
           const_cast<uint8_t*>(image.pixels.data()))
       .copyTo(tile);
   for (size_t i = 0; i < kept.size(); ++i) {
-    const std::array<uint8_t, 3>& rgb =
-        kPalette[(first_colour + i) % kPalette.size()];
-    const cv::Scalar colour(rgb[0], rgb[1], rgb[2]);
+    const cv::Scalar colour = detection_of[i] < 0
+                                  ? cv::Scalar(160, 160, 160)
+                                  : OverlayColour(detection_of[i]);
     cv::Mat mask;
     cv::Mat(kept[i].mask.rows(),
             kept[i].mask.cols(),
@@ -139,16 +146,21 @@ cv::Mat OverlayTile(const ImageU8& image,
         mask, contours, cv::RETR_EXTERNAL, cv::CHAIN_APPROX_SIMPLE);
     cv::drawContours(tile, contours, -1, colour, 2, cv::LINE_AA);
     const cv::Rect bounds = cv::boundingRect(mask);
-    cv::putText(tile,
-                "#" + std::to_string(kept[i].index) + " " +
-                    FormatFixed(kept[i].score, 2) + " x " +
-                    FormatFixed(kept[i].presence, 2),
-                cv::Point(bounds.x + 4, std::max(bounds.y + 18, 18)),
-                cv::FONT_HERSHEY_SIMPLEX,
-                0.6,
-                colour,
-                2,
-                cv::LINE_AA);
+    const std::string label = "#" + std::to_string(kept[i].index) + " " +
+                              FormatFixed(kept[i].score, 2) + " x " +
+                              FormatFixed(kept[i].presence, 2);
+    // Dark outline first, so the label reads on the tinted mask too.
+    for (const auto& [ink, thickness] :
+         {std::pair(cv::Scalar(0, 0, 0), 4), std::pair(colour, 1)}) {
+      cv::putText(tile,
+                  label,
+                  cv::Point(bounds.x + 4, std::max(bounds.y + 18, 18)),
+                  cv::FONT_HERSHEY_SIMPLEX,
+                  0.6,
+                  ink,
+                  thickness,
+                  cv::LINE_AA);
+    }
   }
   return tile;
 }
@@ -270,8 +282,9 @@ DetectResult RunDetect(const DetectOptions& options,
                       image.height,
                       options.instances);
     result.segment_s += timer.ElapsedSeconds();
-    tiles.push_back(OverlayTile(image, kept, result.detections.size()));
+    std::vector<int> detection_of;
     for (const KeptInstance& instance : kept) {
+      detection_of.push_back(-1);
       timer.Restart();
       const LiftedPoints lifted = lifter.Lift(instance.mask);
       result.lift_s += timer.ElapsedSeconds();
@@ -303,8 +316,10 @@ DetectResult RunDetect(const DetectOptions& options,
         continue;
       }
       result.box_s += timer.ElapsedSeconds();
+      detection_of.back() = static_cast<int>(result.detections.size());
       result.detections.push_back(std::move(detection));
     }
+    tiles.push_back(OverlayTile(image, kept, detection_of));
   }
 
   const std::string text_json = DetectResultJson(result);
