@@ -41,7 +41,7 @@ vggt_slam_add_test(reconstruct_command_test SOURCES reconstruct_command_test.cc
 vggt_slam_add_test(batch_command_test SOURCES batch_command_test.cc
   LABELS e2e TIMEOUT 1800)
 vggt_slam_add_test(query_command_test SOURCES query_command_test.cc
-  DEPS vggt_slam::io vggt_slam::nn nlohmann_json::nlohmann_json LABELS e2e TIMEOUT 600)
+  DEPS vggt_slam::io vggt_slam::nn nlohmann_json::nlohmann_json Eigen3::Eigen LABELS e2e TIMEOUT 600)
 vggt_slam_add_test(retrieve_command_test SOURCES retrieve_command_test.cc
   DEPS vggt_slam::tensorio nlohmann_json::nlohmann_json LABELS e2e)
 foreach(test vggt_slam_test evaluate_command_test vggt_commands_test simulate_command_test

@@ -1,5 +1,6 @@
 // vggt-slam query: a reconstruction's keyframes ranked by the similarity of
-// their PE-Core embeddings to a text. See docs/cli.md.
+// their PE-Core embeddings to a text and, with a SAM 3 model, the text's
+// objects in 3-D. See docs/cli.md.
 #include <iostream>
 #include <string>
 
@@ -9,13 +10,48 @@
 #include "vggt_slam/util/string.h"
 
 namespace vggt_slam::cli {
+namespace {
+
+void PrintDetections(const DetectResult& result) {
+  if (result.detections.empty()) {
+    std::cout << "detect \"" << result.text
+              << "\": not found (no instance kept; " << result.segmenter
+              << ")\n";
+  } else {
+    std::cout << "detect \"" << result.text
+              << "\": " << result.detections.size() << " instances ("
+              << result.segmenter << ", " << BoxMethodName(result.box)
+              << " boxes)\n";
+  }
+  for (const Detection& detection : result.detections) {
+    const Eigen::Vector3d& c = detection.box.center;
+    const Eigen::Vector3d& e = detection.box.extents;
+    std::cout << "  " << detection.image_name << " instance "
+              << detection.instance << "  score "
+              << FormatFixed(detection.score, 3) << " x presence "
+              << FormatFixed(detection.presence, 3) << "  centre ("
+              << FormatFixed(c.x(), 3) << ", " << FormatFixed(c.y(), 3) << ", "
+              << FormatFixed(c.z(), 3) << ")  extents " << FormatFixed(e.x(), 3)
+              << " x " << FormatFixed(e.y(), 3) << " x "
+              << FormatFixed(e.z(), 3) << "  " << detection.points.size()
+              << " points\n";
+  }
+  std::cout << "wrote " << result.json_path.string() << ", "
+            << result.ply_path.string() << ", " << result.overlay_path.string()
+            << "\n";
+}
+
+}  // namespace
 
 int RunQuery(int argc, char** argv) {
   auto app = MakeApp("query",
                      "Rank the keyframes of a reconstruction (made with "
                      "reconstruct --semantic_model_path) by the cosine "
                      "similarity of their PE-Core CLIP embeddings to a text; "
-                     "writes the ranking JSON and a contact sheet PNG");
+                     "writes the ranking JSON and a contact sheet PNG. With "
+                     "--segmenter_model_path, segments the best keyframes "
+                     "with SAM 3 and boxes each instance of the text in 3-D "
+                     "(detections JSON, PLY and PNG)");
   QueryOptions options;
   bool print_tokens = false;
   app->add_option("--input_path",
@@ -49,6 +85,37 @@ int RunQuery(int argc, char** argv) {
                   options.num_threads,
                   "CPU threads for libtorch (0: its default)")
       ->check(CLI::NonNegativeNumber);
+  app->add_option("--segmenter_model_path",
+                  options.segmenter.model_path,
+                  "SAM 3 checkpoint (sam3.pt, models/download_sam3.sh): "
+                  "detect the text's objects in the best keyframes");
+  app->add_option("--segmenter_model_config",
+                  options.segmenter.model_config,
+                  "SAM 3 config JSON [default: the released SAM 3]");
+  AddNamedOption(*app,
+                 "--segmenter_precision",
+                 &options.segmenter.precision,
+                 ParsePrecision,
+                 PrecisionName,
+                 "fp32 (the reference), bf16 or fp16 for SAM 3");
+  app->add_option("--detect_top_k",
+                  options.detect_top_k,
+                  "Best keyframes segmented (of the ranking)")
+      ->check(CLI::PositiveNumber);
+  AddNamedOption(*app,
+                 "--box",
+                 &options.box,
+                 ParseBoxMethod,
+                 BoxMethodName,
+                 "min_volume (a minimum-volume oriented box) or pca (the "
+                 "released code's, as a proper rotation)");
+  app->add_option("--mask_threshold",
+                  options.instances.mask_threshold,
+                  "A pixel is on an instance when sigmoid(mask logit) "
+                  "exceeds this");
+  app->add_option("--keep_threshold",
+                  options.instances.keep_threshold,
+                  "An instance is kept when score x presence exceeds this");
   if (int rc = Parse(*app, argc, argv); rc >= 0) return rc;
   return RunGuarded("query", [&] {
     const QueryResult result = vggt_slam::RunQuery(options);
@@ -69,6 +136,7 @@ int RunQuery(int argc, char** argv) {
     }
     std::cout << "wrote " << result.json_path.string() << ", "
               << result.contact_sheet_path.string() << "\n";
+    if (result.detection) PrintDetections(*result.detection);
     return kExitOk;
   });
 }

@@ -1,9 +1,11 @@
-// End-to-end tests of `vggt-slam query` (issue 13 item 5): a small
-// reconstruction of 7-Scenes frames by the simulator with the tiny PE-Core
-// model's keyframe embeddings, queried by the built binary; the ranking must
-// be the one computed here from the nn API alone.
+// End-to-end tests of `vggt-slam query` (issue 13 item 5, issue 14 item 3):
+// a small reconstruction of 7-Scenes frames by the simulator with the tiny
+// PE-Core model's keyframe embeddings, queried by the built binary; the
+// ranking, and the instances the tiny SAM 3 keeps, must be the ones computed
+// here from the nn API alone.
 #include <gtest/gtest.h>
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -12,6 +14,7 @@
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/io/safetensors.h"
 #include "vggt_slam/nn/pe_core.h"
+#include "vggt_slam/nn/sam3.h"
 #include "vggt_slam/testing/testing.h"
 
 namespace vggt_slam {
@@ -34,6 +37,21 @@ PeCoreOptions TinyPeCore() {
       testing::SourceDir() / "models/configs/pe-core-tiny-test.json";
   options.device = ComputeDevice::kCpu;
   return options;
+}
+
+Sam3Options TinySam3() {
+  Sam3Options options;
+  options.model_path =
+      testing::SourceDir() / "tests/fixtures/sam3/sam3_tiny.weights.pt";
+  options.model_config =
+      testing::SourceDir() / "models/configs/sam3-tiny-test.json";
+  options.device = ComputeDevice::kCpu;
+  return options;
+}
+
+std::string TinySam3Flags() {
+  return " --segmenter_model_path " + Quoted(TinySam3().model_path) +
+         " --segmenter_model_config " + Quoted(TinySam3().model_config);
 }
 
 class QueryCommandTest : public ::testing::Test {
@@ -175,6 +193,110 @@ TEST_F(QueryCommandTest, TextTowerOfAnotherModelIsRefused) {
       Cli("query --device cpu --input_path " + Quoted(Out()) +
           " --text backpack --semantic_model_path " + Quoted(other)),
       "come from model pe-core-tiny-test@");
+}
+
+// Issue 14: from the best keyframe on, every instance SAM 3 keeps (here all
+// of them: --keep_threshold 0) becomes a box, or a line saying why not.
+TEST_F(QueryCommandTest, SegmenterBoxesEveryKeptInstanceOfTheBestKeyframe) {
+  const std::string text = "a kitchen counter";
+  const fs::path folder = testing::MakeTempDir("query_detect");
+  const testing::CommandResult run =
+      Cli("query --device cpu --input_path " + Quoted(Out()) + " --text '" +
+          text + "' --output_path " + Quoted(folder / "q.json") +
+          TinySam3Flags() + " --keep_threshold 0 --box pca");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json ranking = json::parse(std::ifstream(folder / "q.json"));
+  const std::string best = ranking.at("matches").at(0).at("image_name");
+
+  // Independently: the detector on the best keyframe's image file.
+  const Sam3Detector detector(TinySam3());
+  const Sam3Detections expected = detector.Detect(
+      ReadImage(
+          ranking.at("matches").at(0).at("image_path").get<std::string>()),
+      text);
+  const json written = json::parse(std::ifstream(folder / "q_detections.json"));
+  EXPECT_EQ(written.at("text"), text);
+  EXPECT_EQ(written.at("box"), "pca");
+  const json& detections = written.at("detections");
+  EXPECT_EQ(detections.size() + written.at("skipped").size(),
+            static_cast<size_t>(expected.num_instances));
+  ASSERT_GE(detections.size(), 1u) << written.dump(2);
+  for (const json& detection : detections) {
+    EXPECT_EQ(detection.at("image_name"), best);
+    const int instance = detection.at("instance");
+    ASSERT_GE(instance, 0);
+    ASSERT_LT(instance, expected.num_instances);
+    EXPECT_NEAR(
+        detection.at("score").get<double>(), expected.scores[instance], 1e-5);
+    EXPECT_NEAR(
+        detection.at("presence").get<double>(), expected.presence, 1e-5);
+    Eigen::Matrix3d rotation;
+    for (int r = 0; r < 3; ++r) {
+      for (int c = 0; c < 3; ++c) {
+        rotation(r, c) = detection.at("rotation").at(r).at(c).get<double>();
+      }
+    }
+    EXPECT_NEAR(rotation.determinant(), 1.0, 1e-9);
+    EXPECT_GE(detection.at("num_points").get<int>(), 4);
+  }
+  EXPECT_NE(run.out.find("detect \"" + text + "\": " +
+                         std::to_string(detections.size()) + " instances"),
+            std::string::npos)
+      << run.out;
+  EXPECT_GT(ReadImage(folder / "q_detections.png").width, 0);
+  EXPECT_GT(fs::file_size(folder / "q_detections.ply"), 0u);
+}
+
+// Nothing above the threshold is a result: an empty list, one line, exit 0.
+TEST_F(QueryCommandTest, NothingKeptIsNotFoundAndExitsZero) {
+  const std::string text = "a kitchen counter";
+  const fs::path folder = testing::MakeTempDir("query_not_found");
+  const testing::CommandResult run =
+      Cli("query --device cpu --input_path " + Quoted(Out()) + " --text '" +
+          text + "' --output_path " + Quoted(folder / "q.json") +
+          TinySam3Flags() + " --keep_threshold 0.999");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json ranking = json::parse(std::ifstream(folder / "q.json"));
+  const Sam3Detections expected =
+      Sam3Detector(TinySam3())
+          .Detect(ReadImage(ranking.at("matches")
+                                .at(0)
+                                .at("image_path")
+                                .get<std::string>()),
+                  text);
+  for (float score : expected.scores) {
+    ASSERT_LE(score * expected.presence, 0.999);
+  }
+  const json written = json::parse(std::ifstream(folder / "q_detections.json"));
+  EXPECT_TRUE(written.at("detections").empty());
+  EXPECT_NE(run.out.find("detect \"" + text + "\": not found"),
+            std::string::npos)
+      << run.out;
+  EXPECT_TRUE(run.err.empty()) << run.err;
+}
+
+TEST_F(QueryCommandTest, BadSegmenterFilesAndMissingDepthAreRefused) {
+  const fs::path folder = testing::MakeTempDir("query_bad_segmenter");
+  const fs::path corrupt = folder / "sam3.pt";
+  std::ofstream(corrupt) << "not a checkpoint";
+  ExpectOneLineError(
+      Cli("query --device cpu --input_path " + Quoted(Out()) +
+          " --text backpack --segmenter_model_path " + Quoted(corrupt)),
+      corrupt.string());
+  // The tiny weights are not the released model's.
+  ExpectOneLineError(
+      Cli("query --device cpu --input_path " + Quoted(Out()) +
+          " --text backpack --segmenter_model_path " +
+          Quoted(TinySam3().model_path) + " --segmenter_model_config " +
+          Quoted(testing::SourceDir() / "models/configs/sam3.json")),
+      TinySam3().model_path.string());
+  // A reconstruction whose keyframe geometry is gone has no depth to lift.
+  const fs::path copy = folder / "out";
+  fs::copy(Out(), copy, fs::copy_options::recursive);
+  fs::remove(copy / "cache/keyframes.json");
+  ExpectOneLineError(Cli("query --device cpu --input_path " + Quoted(copy) +
+                         " --text backpack" + TinySam3Flags()),
+                     "keyframes.json");
 }
 
 }  // namespace

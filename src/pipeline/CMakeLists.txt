@@ -30,6 +30,7 @@ vggt_slam_add_library(pipeline
     keyframe_geometry.cc
     object_lifting.cc
     detect.cc
+    sam3_segmenter.cc
   PUBLIC_DEPS
     vggt_slam::backend
     vggt_slam::eval
@@ -98,3 +99,5 @@ vggt_slam_add_test(pipeline_object_lifting_test SOURCES object_lifting_test.cc
   DEPS vggt_slam::pipeline vggt_slam::io opencv_imgcodecs LABELS unit)
 vggt_slam_add_test(pipeline_detect_test SOURCES detect_test.cc
   DEPS vggt_slam::pipeline vggt_slam::io nlohmann_json::nlohmann_json LABELS unit)
+vggt_slam_add_test(pipeline_sam3_segmenter_test SOURCES sam3_segmenter_test.cc
+  DEPS vggt_slam::pipeline vggt_slam::io LABELS unit)

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "vggt_slam/io/image.h"
+#include "vggt_slam/pipeline/sam3_segmenter.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/file.h"
 #include "vggt_slam/util/logging.h"
@@ -102,6 +103,34 @@ json MatchJson(const QueryMatch& match) {
           {"frame", match.keyframe.frame}};
 }
 
+// The 3-D half: the best matches segmented with the text, each kept
+// instance boxed.
+void Detect(const QueryOptions& options, QueryResult* result) {
+  const Timer timer;
+  Sam3Options sam3 = options.segmenter;
+  sam3.device = options.device;
+  sam3.num_threads = options.num_threads;
+  Sam3ObjectSegmenter segmenter(sam3);
+  result->segmenter_load_s = timer.ElapsedSeconds();
+  DetectOptions detect;
+  detect.input_path = options.input_path;
+  detect.text = options.text;
+  for (const QueryMatch& match : result->matches) {
+    if (static_cast<int>(detect.keyframes.size()) == options.detect_top_k) {
+      break;
+    }
+    detect.keyframes.push_back(match.keyframe.image_name);
+  }
+  detect.box = options.box;
+  detect.instances = options.instances;
+  if (!options.output_path.empty()) {
+    detect.output_path =
+        result->json_path.parent_path() /
+        (result->json_path.stem().string() + "_detections.json");
+  }
+  result->detection = RunDetect(detect, segmenter);
+}
+
 }  // namespace
 
 bool QueryOptions::Check(std::string* why) const {
@@ -113,7 +142,14 @@ bool QueryOptions::Check(std::string* why) const {
   VGGT_SLAM_CHECK_OPTION_NAMED(top_k >= 1, "--top_k", top_k, ">= 1");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       num_threads >= 0, "--num_threads", num_threads, ">= 0");
-  return true;
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      detect_top_k >= 1, "--detect_top_k", detect_top_k, ">= 1");
+  VGGT_SLAM_CHECK_OPTION_NAMED(
+      segmenter.model_config.empty() || !segmenter.model_path.empty(),
+      "--segmenter_model_config",
+      segmenter.model_config.string(),
+      "given with --segmenter_model_path");
+  return instances.Check(why) && segmenter.Check(why);
 }
 
 std::vector<std::pair<int, float>> RankByCosine(
@@ -199,6 +235,7 @@ QueryResult RunQuery(const QueryOptions& options) {
   WriteFileAtomically(result.json_path,
                       [&](std::ostream& out) { out << text_json; });
   WriteContactSheet(result.contact_sheet_path, result.matches);
+  if (!options.segmenter.model_path.empty()) Detect(options, &result);
   return result;
 }
 

@@ -1,17 +1,21 @@
 // `vggt-slam query`: a reconstruction's keyframes ranked by the cosine
 // similarity of their PE-Core embeddings (keyframe_embeddings.h) to a text's
 // (METHOD.md §7, the retrieval half of open-set detection). Writes the
-// ranking as JSON and a contact sheet PNG of the best keyframes.
+// ranking as JSON and a contact sheet PNG of the best keyframes; with a
+// segmenter model, goes on to the 3-D half (detect.h) on the best ones.
 #pragma once
 
 #include <cstdint>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "vggt_slam/frontend/retrieval.h"
 #include "vggt_slam/nn/precision.h"
+#include "vggt_slam/nn/sam3.h"
+#include "vggt_slam/pipeline/detect.h"
 #include "vggt_slam/pipeline/keyframe_embeddings.h"
 
 namespace vggt_slam {
@@ -31,6 +35,16 @@ struct QueryOptions {
   std::filesystem::path semantic_model_config;
   ComputeDevice device = ComputeDevice::kAuto;
   int num_threads = 0;  // CPU threads for libtorch (0: its default)
+  // Open-set detection, on when segmenter.model_path is given
+  // (--segmenter_model_path, --segmenter_model_config, --segmenter_precision;
+  // device and threads are the ones above): the best `detect_top_k` matches
+  // are segmented with the text and each kept instance gets a 3-D box
+  // (detect.h). Its outputs go beside the ranking JSON: detections.json
+  // (NAME_detections.json for an --output_path NAME.json), .ply and .png.
+  Sam3Options segmenter;
+  int detect_top_k = 1;
+  BoxMethod box = BoxMethod::kMinVolume;  // --box
+  InstanceFilterOptions instances;        // --mask_threshold, --keep_threshold
 
   bool Check(std::string* why) const;
 };
@@ -52,6 +66,9 @@ struct QueryResult {
   double load_s = 0.0;  // the text tower
   double text_s = 0.0;  // tokenising and embedding the text
   double rank_s = 0.0;  // similarities and sorting
+  // With a segmenter: what it found (an empty list is "not found").
+  std::optional<DetectResult> detection;
+  double segmenter_load_s = 0.0;
 };
 
 // The indices of the `top_k` rows of `embeddings` with the largest dot
@@ -63,9 +80,11 @@ std::vector<std::pair<int, float>> RankByCosine(
     int top_k);
 
 // Loads the embeddings and the text tower, ranks, writes the JSON and the
-// contact sheet. Throws InputError (one line) for an empty text, a folder
-// without embeddings, a text tower whose ModelId() differs from the
-// embeddings' model, or unwritable outputs.
+// contact sheet, then, with a segmenter, detects. Throws InputError (one
+// line) for an empty text, a folder without embeddings, a text tower whose
+// ModelId() differs from the embeddings' model, unwritable outputs, and as
+// Sam3Detector and RunDetect do (bad segmenter files, a reconstruction
+// without keyframe depth).
 QueryResult RunQuery(const QueryOptions& options);
 
 // The ranking JSON RunQuery writes.
