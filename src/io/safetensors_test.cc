@@ -167,7 +167,8 @@ TEST(Safetensors, RoundTripsEveryDtypeWithMetadata) {
                                      DType::kI32,
                                      DType::kI16,
                                      DType::kI8,
-                                     DType::kF16};
+                                     DType::kF16,
+                                     DType::kC64};
   for (size_t i = 0; i < dtypes.size(); ++i) {
     NamedTensor tensor;
     tensor.name = std::string("t") + DTypeName(dtypes[i]);

@@ -16,7 +16,7 @@ struct DTypeInfo {
   const char* name;
   size_t size;
 };
-constexpr std::array<DTypeInfo, 10> kDTypes = {{{DType::kF64, "F64", 8},
+constexpr std::array<DTypeInfo, 11> kDTypes = {{{DType::kF64, "F64", 8},
                                                 {DType::kF32, "F32", 4},
                                                 {DType::kF16, "F16", 2},
                                                 {DType::kBF16, "BF16", 2},
@@ -25,7 +25,8 @@ constexpr std::array<DTypeInfo, 10> kDTypes = {{{DType::kF64, "F64", 8},
                                                 {DType::kI16, "I16", 2},
                                                 {DType::kI8, "I8", 1},
                                                 {DType::kU8, "U8", 1},
-                                                {DType::kBool, "BOOL", 1}}};
+                                                {DType::kBool, "BOOL", 1},
+                                                {DType::kC64, "C64", 8}}};
 
 const DTypeInfo& Info(DType dtype) {
   for (const DTypeInfo& info : kDTypes) {

@@ -26,7 +26,7 @@ constexpr int kMaxDictDepth = 32;
 constexpr size_t kMaxVisits = size_t{1} << 22;
 
 // torch.*Storage classes and the dtype of their elements.
-constexpr std::array<std::pair<std::string_view, DType>, 10> kStorageTypes = {{
+constexpr std::array<std::pair<std::string_view, DType>, 11> kStorageTypes = {{
     {"DoubleStorage", DType::kF64},
     {"FloatStorage", DType::kF32},
     {"HalfStorage", DType::kF16},
@@ -37,6 +37,7 @@ constexpr std::array<std::pair<std::string_view, DType>, 10> kStorageTypes = {{
     {"CharStorage", DType::kI8},
     {"ByteStorage", DType::kU8},
     {"BoolStorage", DType::kBool},
+    {"ComplexFloatStorage", DType::kC64},
 }};
 
 enum class Kind {
@@ -591,7 +592,7 @@ class Unpickler {
            (type->kind == Kind::kGlobal ? type->text : KindName(type->kind)) +
            " (supported: torch.FloatStorage, HalfStorage, BFloat16Storage, "
            "DoubleStorage, LongStorage, IntStorage, ShortStorage, "
-           "CharStorage, ByteStorage, BoolStorage)");
+           "CharStorage, ByteStorage, BoolStorage, ComplexFloatStorage)");
     }
     if (key->kind != Kind::kString || !IsRecordKey(key->text)) {
       Fail("storage key is not a short alphanumeric string");

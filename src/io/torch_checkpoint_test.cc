@@ -210,6 +210,28 @@ TEST(TorchCheckpoint, ReadsAHandMadeArchive) {
   EXPECT_EQ(Floats(w), (std::vector<float>{1, 2, 3, 4}));
 }
 
+// torch.save of a complex64 buffer (SAM 3's RoPE tables): the storage is
+// read as (real, imaginary) float pairs; loaders that need no such tensor
+// skip it instead of failing on the whole file.
+TEST(TorchCheckpoint, ComplexFloatStorageIsReadAsFloatPairs) {
+  const std::string pickle =
+      PickleBuilder()
+          .op('}')
+          .str("freqs_cis")
+          .tensor("0", 2, 0, {2}, {1}, "ComplexFloatStorage")
+          .op('s')
+          .done();
+  const auto checkpoint = TorchCheckpoint::FromPickle(
+      pickle, Records({{"0", FloatBytes({1, -2, 3, -4})}}), "rope.pt");
+  const TensorView& view = checkpoint->Get("freqs_cis");
+  EXPECT_EQ(view.dtype, DType::kC64);
+  EXPECT_EQ(view.shape, (std::vector<int64_t>{2}));
+  ASSERT_EQ(view.num_bytes, 16u);
+  std::vector<float> values(4);
+  std::memcpy(values.data(), view.data, view.num_bytes);
+  EXPECT_EQ(values, (std::vector<float>{1, -2, 3, -4}));
+}
+
 TEST(TorchCheckpoint, StridedTensorsBecomeContiguousCopies) {
   // A 3x2 view with strides (1, 3) of a 6-element storage: the transpose of
   // the row-major 2x3 matrix [[0,1,2],[3,4,5]].

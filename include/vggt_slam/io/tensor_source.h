@@ -12,7 +12,21 @@
 
 namespace vggt_slam {
 
-enum class DType { kF64, kF32, kF16, kBF16, kI64, kI32, kI16, kI8, kU8, kBool };
+// kC64: complex64, (real, imaginary) float32 pairs; checkpoints hold such
+// buffers (e.g. SAM 3's RoPE tables), which loaders skip or recompute.
+enum class DType {
+  kF64,
+  kF32,
+  kF16,
+  kBF16,
+  kI64,
+  kI32,
+  kI16,
+  kI8,
+  kU8,
+  kBool,
+  kC64
+};
 
 // "F32" <-> DType::kF32 etc. (the safetensors names); ParseDType throws
 // InputError on unknown names.
