@@ -549,6 +549,12 @@ class Unpickler {
         Fail("_rebuild_from_type_v2 nested too deeply");
       return Call(items[0], items[2], depth + 1);
     }
+    if (name == "torch.jit._pickle.restore_type_tag") {
+      // (object, type name): what libtorch's C++ torch::save and
+      // pickle_save wrap typed containers in; the object itself.
+      if (items.size() != 2) Fail("restore_type_tag needs (object, type)");
+      return items[0];
+    }
     if (name == "collections.OrderedDict") {
       Value* dict = New(Kind::kDict);
       if (!items.empty()) {

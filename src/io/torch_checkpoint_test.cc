@@ -232,6 +232,26 @@ TEST(TorchCheckpoint, ComplexFloatStorageIsReadAsFloatPairs) {
   EXPECT_EQ(values, (std::vector<float>{1, -2, 3, -4}));
 }
 
+// libtorch's C++ pickle_save tags typed containers:
+// restore_type_tag({"w": tensor}, "Dict(str, Tensor)") is the dict.
+TEST(TorchCheckpoint, TypeTaggedDictOfCppSavesIsTheDict) {
+  const std::string pickle =
+      PickleBuilder()
+          .global("torch.jit._pickle", "restore_type_tag")
+          .op('(')
+          .op('}')
+          .str("w")
+          .tensor("0", 2, 0, {2}, {1})
+          .op('s')
+          .str("Dict(str, Tensor)")
+          .op('t')
+          .op('R')
+          .done();
+  const auto checkpoint = TorchCheckpoint::FromPickle(
+      pickle, Records({{"0", FloatBytes({5, 6})}}), "cpp.pt");
+  EXPECT_EQ(Floats(checkpoint->Get("w")), (std::vector<float>{5, 6}));
+}
+
 TEST(TorchCheckpoint, StridedTensorsBecomeContiguousCopies) {
   // A 3x2 view with strides (1, 3) of a 6-element storage: the transpose of
   // the row-major 2x3 matrix [[0,1,2],[3,4,5]].

@@ -6,6 +6,7 @@
 #include "vggt_slam/nn/sam3.h"
 
 #include <gtest/gtest.h>
+#include <torch/serialize.h>
 #include <torch/version.h>
 
 #include <cmath>
@@ -219,6 +220,48 @@ TEST(Sam3DetectorTest, IgnoresTrackerEntriesAndRefusesBadFilesInOneLine) {
   }
   const std::string none = ErrorOf(TinyOptions({}));
   EXPECT_NE(none.find("download_sam3.sh"), std::string::npos) << none;
+}
+
+// The released sam3.pt also holds complex64 RoPE tables (freqs_cis, which
+// torch.save writes as torch.ComplexFloatStorage) beside the parameters:
+// the file opens, the tables are skipped and recomputed.
+TEST(Sam3DetectorTest, CheckpointWithComplexRopeTablesGivesTheSameDetections) {
+  const auto weights =
+      SafetensorsFile::Open(Sam3Fixture("sam3_tiny.weights.safetensors"));
+  c10::Dict<std::string, at::Tensor> model;
+  for (const std::string& name : weights->names()) {
+    const TensorView& view = weights->Get(name);
+    ASSERT_EQ(view.dtype, DType::kBF16) << name;
+    model.insert(name,
+                 at::from_blob(const_cast<std::byte*>(view.data),
+                               view.shape,
+                               at::TensorOptions().dtype(at::kBFloat16))
+                     .clone());
+  }
+  model.insert(
+      "detector.backbone.vision_backbone.trunk.blocks.0.attn.freqs_cis",
+      at::polar(at::ones({36, 4}), at::linspace(0, 3, 144).view({36, 4})));
+  ASSERT_TRUE(
+      model
+          .at("detector.backbone.vision_backbone.trunk.blocks.0.attn.freqs_cis")
+          .is_complex());
+  c10::impl::GenericDict checkpoint(c10::StringType::get(),
+                                    c10::AnyType::get());
+  checkpoint.insert("model", model);
+  const std::vector<char> bytes = torch::pickle_save(checkpoint);
+  const auto path = testing::MakeTempDir("sam3") / "with_rope.pt";
+  std::ofstream(path, std::ios::binary)
+      .write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+
+  const ImageU8 image = Frame(1);
+  const Sam3Detections expected =
+      Sam3Detector(TinyOptions(Sam3Fixture("sam3_tiny.weights.safetensors")))
+          .Detect(image, "kettle");
+  const Sam3Detections got =
+      Sam3Detector(TinyOptions(path)).Detect(image, "kettle");
+  EXPECT_EQ(got.scores, expected.scores);
+  EXPECT_EQ(got.presence, expected.presence);
+  EXPECT_EQ(got.mask_logits, expected.mask_logits);
 }
 
 // bf16 matmuls and convolutions (norms and residuals float32) run through
