@@ -25,6 +25,9 @@ target_link_libraries(vggt-slam-full PRIVATE vggt_slam_cli vggt_slam::eval vggt_
 # The light executable is useless without the full one beside it.
 add_dependencies(vggt-slam vggt-slam-full)
 
+# Installed, they keep the run paths of the shared libraries they link from
+# outside the build (libtorch in a torch wheel's folder, not a system path).
+set_target_properties(vggt-slam vggt-slam-full PROPERTIES INSTALL_RPATH_USE_LINK_PATH ON)
 install(TARGETS vggt-slam vggt-slam-full RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 # End-to-end tests of the subcommands (they run the built binary).

@@ -49,9 +49,17 @@ vggt_slam_add_library(nn
   PUBLIC_DEPS vggt_slam::util vggt_slam::tensorio
   PRIVATE_DEPS torch nlohmann_json::nlohmann_json ${nn_pe_core_deps})
 if(VGGT_SLAM_WITH_PE_CORE)
-  # The vocabulary shipped in models/clip (DefaultClipVocabPath()).
+  # The vocabulary shipped in models/clip, installed (with its licence) into
+  # <prefix>/share/vggt-slam/clip. DefaultClipVocabPath() looks for it there
+  # from the running executable (<prefix>/bin, whatever --prefix was given),
+  # then in the source tree (build-tree programs and tests).
+  set(clip_install_dir ${CMAKE_INSTALL_DATADIR}/vggt-slam/clip)
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/models/clip/ DESTINATION ${clip_install_dir})
+  file(RELATIVE_PATH clip_from_bin ${CMAKE_INSTALL_FULL_BINDIR}
+       ${CMAKE_INSTALL_FULL_DATADIR}/vggt-slam/clip)
+  set(clip_vocab bpe_simple_vocab_16e6.txt.gz)
   set_source_files_properties(clip_tokenizer.cc PROPERTIES COMPILE_DEFINITIONS
-    "VGGT_SLAM_CLIP_VOCAB_DEFAULT=\"${PROJECT_SOURCE_DIR}/models/clip/bpe_simple_vocab_16e6.txt.gz\"")
+    "VGGT_SLAM_CLIP_VOCAB_DEFAULT=\"${PROJECT_SOURCE_DIR}/models/clip/${clip_vocab}\";VGGT_SLAM_CLIP_VOCAB_FROM_BIN=\"${clip_from_bin}/${clip_vocab}\"")
 endif()
 if(TORCH_CUDA_LIBRARIES)
   target_compile_definitions(vggt_slam_nn PRIVATE VGGT_SLAM_WITH_CUDA=1)

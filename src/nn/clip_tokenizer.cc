@@ -23,8 +23,9 @@
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/options.h"
 
-#ifndef VGGT_SLAM_CLIP_VOCAB_DEFAULT
-#error "VGGT_SLAM_CLIP_VOCAB_DEFAULT must name the vocabulary file"
+#if !defined(VGGT_SLAM_CLIP_VOCAB_DEFAULT) || \
+    !defined(VGGT_SLAM_CLIP_VOCAB_FROM_BIN)
+#error "VGGT_SLAM_CLIP_VOCAB_DEFAULT and _FROM_BIN must name the vocabulary"
 #endif
 
 namespace vggt_slam {
@@ -387,6 +388,15 @@ bool ClipTokenizerOptions::Check(std::string* why) const {
 std::filesystem::path DefaultClipVocabPath() {
   if (const char* env = std::getenv("VGGT_SLAM_CLIP_VOCAB"); env && *env) {
     return env;
+  }
+  // An installed program finds the installed copy from its own location.
+  std::error_code error;
+  const std::filesystem::path self =
+      std::filesystem::read_symlink("/proc/self/exe", error);
+  if (!error) {
+    const std::filesystem::path installed =
+        (self.parent_path() / VGGT_SLAM_CLIP_VOCAB_FROM_BIN).lexically_normal();
+    if (std::filesystem::is_regular_file(installed, error)) return installed;
   }
   return VGGT_SLAM_CLIP_VOCAB_DEFAULT;
 }

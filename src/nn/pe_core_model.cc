@@ -296,21 +296,26 @@ at::Tensor PeCoreModel::EncodeImages(const at::Tensor& images) const {
 }
 
 at::Tensor PeCoreModel::TextFeatures(const at::Tensor& tokens) const {
-  const int64_t length = tokens.size(1);
-  VGGT_SLAM_CHECK(length <= config_.text.context_length,
-                  length << " tokens exceed the context length");
-  at::Tensor x = at::embedding(token_embedding_, tokens).to(at::kFloat) +
+  VGGT_SLAM_CHECK(tokens.size(0) > 0, "no token rows");
+  VGGT_SLAM_CHECK(tokens.size(1) <= config_.text.context_length,
+                  tokens.size(1) << " tokens exceed the context length");
+  // The end token has the largest id of each row (argmax pooling). Under the
+  // causal mask no position attends to a later one, so the positions after
+  // the batch's last end token cannot change the pooled rows: the blocks run
+  // on the first (last end + 1) positions only ("backpack" runs 3 of 32).
+  const at::Tensor eot = tokens.argmax(-1);
+  const int64_t length = eot.max().item<int64_t>() + 1;
+  at::Tensor x = at::embedding(token_embedding_, tokens.narrow(1, 0, length))
+                     .to(at::kFloat) +
                  positional_embedding_.narrow(0, 0, length).to(at::kFloat);
   // build_causal_mask: -inf above the diagonal.
   const at::Tensor mask =
       at::full({length, length}, -INFINITY, x.options()).triu(1);
   for (const auto& block : text_blocks_) x = (*block)(x, {}, mask);
-  x = (*ln_final_)(x);
-  // The end token has the largest id of each row (argmax pooling).
-  const at::Tensor eot = tokens.argmax(-1).view({-1, 1, 1});
+  // ln_final acts per position: normalise the pooled rows only.
   const at::Tensor pooled =
-      x.gather(1, eot.expand({-1, 1, x.size(2)})).squeeze(1);
-  return at::matmul(pooled, text_projection_.to(at::kFloat));
+      x.gather(1, eot.view({-1, 1, 1}).expand({-1, 1, x.size(2)})).squeeze(1);
+  return at::matmul((*ln_final_)(pooled), text_projection_.to(at::kFloat));
 }
 
 at::Tensor PeCoreModel::EncodeTokens(const at::Tensor& tokens) const {

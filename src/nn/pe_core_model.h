@@ -123,8 +123,10 @@ class PeCoreModel {
 
   // (B, 3, H, W) in [-1, 1] -> (B, D) L2-normalised.
   at::Tensor EncodeImages(const at::Tensor& images) const;
-  // (B, L) int64 token ids, L <= context_length -> (B, D) L2-normalised,
-  // pooled at each row's largest id (the end token).
+  // (B, L) int64 token ids, B >= 1, L <= context_length -> (B, D)
+  // L2-normalised, pooled at each row's largest id (the end token). The
+  // blocks run only up to the batch's last end token (the causal mask makes
+  // the later positions irrelevant).
   at::Tensor EncodeTokens(const at::Tensor& tokens) const;
   // The text tower before normalisation, for the parity tests.
   at::Tensor TextFeatures(const at::Tensor& tokens) const;

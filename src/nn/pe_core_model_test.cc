@@ -8,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
@@ -85,6 +86,54 @@ TEST(PeTextParityTest, MatchesReferenceFeaturesAndEmbeddings) {
   const at::Tensor features = TinyModel().TextFeatures(tokens);
   ExpectClose("text.features", features, 1e-5);
   ExpectClose("text.embeddings", TinyModel().EncodeTokens(tokens), 1e-6);
+}
+
+// The reference ran all 32 positions of every row; alone, a row runs only up
+// to its own end token.
+TEST(PeTextParityTest, RowsAloneMatchTheFullContextReference) {
+  c10::InferenceMode guard;
+  const at::Tensor tokens = FixtureTensor(Io(), "text.tokens");
+  const at::Tensor reference = FixtureTensor(Io(), "text.features");
+  const at::Tensor ends = tokens.argmax(-1);
+  ASSERT_LT(ends.min().item<int64_t>(), 4);  // a short text is among them
+  double worst = 0;
+  for (int64_t i = 0; i < tokens.size(0); ++i) {
+    const at::Tensor row = TinyModel().TextFeatures(tokens.narrow(0, i, 1));
+    const double error = MaxAbsDiff(row, reference.narrow(0, i, 1));
+    worst = std::max(worst, error);
+    EXPECT_LT(error, 1e-5) << "text " << i << ", end token at "
+                           << ends[i].item<int64_t>();
+  }
+  RecordError("text.features.rows_alone", worst);
+}
+
+// Rows of 3 and 12 ids padded to 32, embedded alone (3 and 12 positions),
+// together (12) and beside a row whose end token is the 32nd id (the full
+// context): the same embeddings each time.
+TEST(PeTextTruncationTest, EqualsTheFullContextOnPaddedRows) {
+  c10::InferenceMode guard;
+  const PeCoreModel& model = TinyModel();
+  const int64_t context = model.config().text.context_length;
+  constexpr int64_t kStart = 49406, kEnd = 49407;
+  at::manual_seed(13);
+  const at::Tensor words = at::randint(1, kStart, {3, context}, at::kLong);
+  at::Tensor rows = at::zeros({3, context}, at::kLong);
+  const int64_t lengths[] = {3, 12, context};
+  for (int64_t i = 0; i < 3; ++i) {
+    rows[i].narrow(0, 0, lengths[i]).copy_(words[i].narrow(0, 0, lengths[i]));
+    rows[i][0] = kStart;
+    rows[i][lengths[i] - 1] = kEnd;
+  }
+  const at::Tensor full = model.EncodeTokens(rows);
+  const at::Tensor pair = model.EncodeTokens(rows.narrow(0, 0, 2));
+  for (int64_t i = 0; i < 2; ++i) {
+    const at::Tensor alone = model.EncodeTokens(rows.narrow(0, i, 1));
+    EXPECT_LT(MaxAbsDiff(alone, full.narrow(0, i, 1)), 1e-6) << i;
+    EXPECT_LT(MaxAbsDiff(pair.narrow(0, i, 1), full.narrow(0, i, 1)), 1e-6)
+        << i;
+  }
+  // The two short rows are different texts.
+  EXPECT_GT(MaxAbsDiff(full[0], full[1]), 1e-2);
 }
 
 TEST(PeRopeTest, ClassTokenIsUnrotatedAndAxesAreXThenY) {

@@ -33,8 +33,10 @@ struct ClipTokenizerOptions {
   bool Check(std::string* why) const;
 };
 
-// $VGGT_SLAM_CLIP_VOCAB if set, else models/clip/bpe_simple_vocab_16e6.txt.gz
-// of the source tree this library was built from.
+// $VGGT_SLAM_CLIP_VOCAB if set; else the copy `cmake --install` puts in
+// <prefix>/share/vggt-slam/clip, when the running executable is in
+// <prefix>/bin; else models/clip/bpe_simple_vocab_16e6.txt.gz of the source
+// tree this library was built from.
 std::filesystem::path DefaultClipVocabPath();
 
 // The reference's cleaning of one UTF-8 text, before pre-tokenisation: the
