@@ -40,7 +40,7 @@ TINY_IMAGES=${TINY_IMAGES:-40}
 THREADS=${THREADS:-0}
 FULL=${FULL:-0}
 STANDIN_S=${STANDIN_S:-1.248}
-READING=${READING:-0}
+READING=${READING:-0}  # 0: one per core
 
 [[ -x "$BIN" ]] || { echo "pipeline_benchmark.sh: no executable at $BIN (set BUILD)" >&2; exit 1; }
 rm -rf "$OUT"

@@ -667,7 +667,7 @@ TEST(ReconstructCommandTest, ReadAheadGivesTheSequentialResult) {
   for (const char* threads : {"--prefetch_submaps 0 --reading_threads 1",
                               "--prefetch_submaps 0 --reading_threads 5",
                               "--prefetch_submaps 1 --reading_threads 3",
-                              "--prefetch_submaps 2"}) {
+                              "--prefetch_submaps 2 --reading_threads 0"}) {
     outs.push_back(
         testing::MakeTempDir("read_ahead_" + std::to_string(outs.size())));
     const testing::CommandResult run =
