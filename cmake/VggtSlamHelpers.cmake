@@ -22,12 +22,14 @@ function(vggt_slam_add_library module)
           ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
 endfunction()
 
-# vggt_slam_add_test(<name> SOURCES ... DEPS ... LABELS ...)
+# vggt_slam_add_test(<name> SOURCES ... DEPS ... LABELS ... [TIMEOUT s] [PCH target])
 # One GoogleTest executable per source file; every test case becomes a CTest
 # test with the given labels, run from the project root so that relative data
-# paths such as ../shared work as documented.
+# paths such as ../shared work as documented. Its precompiled header is that
+# of PCH (default vggt_slam_test_pch: GoogleTest), which must be built with
+# the same flags.
 function(vggt_slam_add_test name)
-  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "TIMEOUT;PCH" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT VGGT_SLAM_BUILD_TESTS)
     return()
   endif()
@@ -37,6 +39,10 @@ function(vggt_slam_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_compile_options(${name} PRIVATE ${VGGT_SLAM_WARNINGS})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} vggt_slam::testing GTest::gtest GTest::gtest_main)
+  if(NOT ARG_PCH)
+    set(ARG_PCH vggt_slam_test_pch)  # tests/CMakeLists.txt
+  endif()
+  target_precompile_headers(${name} REUSE_FROM ${ARG_PCH})
   gtest_discover_tests(${name}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
     # POST_BUILD: CMake 3.25's PRE_TEST mode can leave self-including

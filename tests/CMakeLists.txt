@@ -2,11 +2,22 @@
 add_library(vggt_slam_testing STATIC testing.cc elf.cc)
 add_library(vggt_slam::testing ALIAS vggt_slam_testing)
 target_include_directories(vggt_slam_testing PUBLIC ${PROJECT_SOURCE_DIR}/include)
+# GoogleTest: temp folders are removed after a passing test program.
+target_link_libraries(vggt_slam_testing PRIVATE GTest::gtest)
 target_compile_options(vggt_slam_testing PRIVATE ${VGGT_SLAM_WARNINGS})
 target_compile_definitions(vggt_slam_testing PRIVATE
   VGGT_SLAM_DEFAULT_SHARED_DIR="${VGGT_SLAM_SHARED_DIR}"
   VGGT_SLAM_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   VGGT_SLAM_DEFAULT_BINARY_DIR="${PROJECT_BINARY_DIR}")
+
+# Every test program parses GoogleTest's headers (about 2 s a translation
+# unit): vggt_slam_add_test makes them reuse this one precompiled copy.
+file(GENERATE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/test_pch.cc CONTENT "")
+add_library(vggt_slam_test_pch OBJECT ${CMAKE_CURRENT_BINARY_DIR}/test_pch.cc)
+target_compile_options(vggt_slam_test_pch PRIVATE ${VGGT_SLAM_WARNINGS})
+target_link_libraries(vggt_slam_test_pch PRIVATE GTest::gtest)
+target_precompile_headers(vggt_slam_test_pch PRIVATE
+  <gtest/gtest.h> <filesystem> <fstream> <sstream> <string> <vector>)
 
 if(VGGT_SLAM_NN_ONLY)
   return()

@@ -1,5 +1,6 @@
 #include "vggt_slam/testing/testing.h"
 
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -7,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <mutex>
 #include <sstream>
 #include <stdexcept>
 
@@ -36,6 +38,41 @@ fs::path BinaryDir() {
 
 fs::path CliPath() { return BinaryDir() / "tools" / "vggt-slam"; }
 
+namespace {
+// The folders MakeTempDir made in this process. A full ctest run leaves
+// gigabytes of reconstructions behind, so they are removed once the test
+// program's tests have all passed; after a failure they stay for inspection,
+// and $VGGT_SLAM_KEEP_TEST_DIRS keeps them always.
+class TempDirs : public ::testing::Environment {
+ public:
+  void Add(const fs::path& dir) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    dirs_.push_back(dir);
+  }
+  void TearDown() override {
+    if (::testing::UnitTest::GetInstance()->Failed() ||
+        std::getenv("VGGT_SLAM_KEEP_TEST_DIRS") != nullptr) {
+      return;
+    }
+    const std::lock_guard<std::mutex> lock(mutex_);
+    for (const fs::path& dir : dirs_) {
+      std::error_code ignored;
+      fs::remove_all(dir, ignored);
+    }
+    dirs_.clear();
+  }
+
+ private:
+  std::mutex mutex_;
+  std::vector<fs::path> dirs_;
+};
+
+// Registered before main (gtest owns it), so that its TearDown runs after the
+// last test even when the first folder is made inside a test.
+TempDirs* const temp_dirs =
+    static_cast<TempDirs*>(::testing::AddGlobalTestEnvironment(new TempDirs));
+}  // namespace
+
 fs::path MakeTempDir(const std::string& label) {
   static std::atomic<int> counter{0};
   const fs::path dir =
@@ -44,6 +81,7 @@ fs::path MakeTempDir(const std::string& label) {
        std::to_string(counter.fetch_add(1)));
   fs::remove_all(dir);
   fs::create_directories(dir);
+  temp_dirs->Add(dir);
   return dir;
 }
 

@@ -36,11 +36,26 @@ void Scope::Add(const std::string& name,
   list_->push_back({prefix_ + name, std::move(shape), low_precision_ok, slot});
 }
 
-namespace {
 at::Tensor CastTo(const at::Tensor& x, const at::Tensor& like) {
   return x.scalar_type() == like.scalar_type() ? x : x.to(like.scalar_type());
 }
-}  // namespace
+
+at::Tensor LinearMap(const at::Tensor& x,
+                     const at::Tensor& weight,
+                     const at::Tensor& bias) {
+  const at::Tensor input = CastTo(x, weight);
+  const int64_t features = input.size(-1);
+  const int64_t rows = features > 0 ? input.numel() / features : 0;
+  if (!input.is_cpu() || input.scalar_type() != at::kFloat || rows == 0 ||
+      rows > kFewRowsLinear) {
+    return at::linear(input, weight, bias);
+  }
+  at::Tensor out = at::matmul(weight, input.reshape({rows, features}).t()).t();
+  if (bias.defined()) out = out + bias;
+  std::vector<int64_t> shape = input.sizes().vec();
+  shape.back() = weight.size(0);
+  return out.reshape(shape);
+}
 
 Linear::Linear(const Scope& scope, int64_t in, int64_t out, bool has_bias) {
   scope.Add("weight", {out, in}, &weight, true);
@@ -48,7 +63,7 @@ Linear::Linear(const Scope& scope, int64_t in, int64_t out, bool has_bias) {
 }
 
 at::Tensor Linear::operator()(const at::Tensor& x) const {
-  return at::linear(CastTo(x, weight), weight, bias);
+  return LinearMap(x, weight, bias);
 }
 
 LayerNorm::LayerNorm(const Scope& scope, int64_t dim, double eps, bool affine)

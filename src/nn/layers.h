@@ -65,6 +65,20 @@ class Module {
   Module& operator=(const Module&) = delete;
 };
 
+// `x` in `like`'s dtype (itself when it already is).
+at::Tensor CastTo(const at::Tensor& x, const at::Tensor& like);
+
+// at::linear(x, weight, bias) in the weight's dtype (x is cast if needed).
+// On the CPU in float32, inputs of at most kFewRowsLinear rows (a text
+// query's tokens) take the product as weight * x^T instead, which streams
+// the weight once and runs about twice as fast through MKL/OpenBLAS for so
+// few rows (benchmarks/pe_core_benchmark: PE-Core-L14's text tower at 5
+// tokens 0.28 -> 0.13 s). Same values up to float rounding.
+constexpr int64_t kFewRowsLinear = 64;
+at::Tensor LinearMap(const at::Tensor& x,
+                     const at::Tensor& weight,
+                     const at::Tensor& bias);
+
 class Linear : public Module {
  public:
   Linear(const Scope& scope, int64_t in, int64_t out, bool bias = true);

@@ -6,10 +6,6 @@
 namespace vggt_slam::nn {
 namespace {
 
-at::Tensor CastLike(const at::Tensor& x, const at::Tensor& like) {
-  return x.scalar_type() == like.scalar_type() ? x : x.to(like.scalar_type());
-}
-
 // PE's rotate_half: pairs (t0, t1) -> (-t1, t0) along the last dimension.
 at::Tensor RotatePairs(const at::Tensor& t) {
   const at::Tensor pairs = t.unflatten(-1, {-1, 2});
@@ -93,17 +89,16 @@ at::Tensor PeAttention::Run(const at::Tensor& query,
   at::Tensor q, k, v;
   if (query.is_same(key) && key.is_same(value)) {
     // One packed projection, split into q, k, v (the reference's order).
-    const std::vector<at::Tensor> qkv =
-        at::linear(CastLike(query, w), w, b).chunk(3, -1);
+    const std::vector<at::Tensor> qkv = LinearMap(query, w, b).chunk(3, -1);
     q = heads(qkv[0], nq);
     k = heads(qkv[1], nk);
     v = heads(qkv[2], nk);
   } else {
     const std::vector<at::Tensor> ws = w.chunk(3, 0);
     const std::vector<at::Tensor> bs = b.chunk(3, 0);
-    q = heads(at::linear(CastLike(query, w), ws[0], bs[0]), nq);
-    k = heads(at::linear(CastLike(key, w), ws[1], bs[1]), nk);
-    v = heads(at::linear(CastLike(value, w), ws[2], bs[2]), nk);
+    q = heads(LinearMap(query, ws[0], bs[0]), nq);
+    k = heads(LinearMap(key, ws[1], bs[1]), nk);
+    v = heads(LinearMap(value, ws[2], bs[2]), nk);
   }
   if (rope.defined()) {
     const at::Tensor angles = rope.unsqueeze(1);  // (1, 1, N, head_dim)

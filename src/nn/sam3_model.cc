@@ -7,10 +7,6 @@
 namespace vggt_slam::nn {
 namespace {
 
-at::Tensor CastLike(const at::Tensor& x, const at::Tensor& like) {
-  return x.scalar_type() == like.scalar_type() ? x : x.to(like.scalar_type());
-}
-
 int64_t MlpWidth(int64_t width, double ratio) {
   return static_cast<int64_t>(width * ratio);  // Python's int(): truncation
 }
@@ -198,7 +194,7 @@ Sam3Upsample::Sam3Upsample(const Scope& scope, int64_t in, int64_t out) {
 }
 
 at::Tensor Sam3Upsample::operator()(const at::Tensor& x) const {
-  return at::conv_transpose2d(CastLike(x, weight), weight, bias, 2);
+  return at::conv_transpose2d(CastTo(x, weight), weight, bias, 2);
 }
 
 namespace {

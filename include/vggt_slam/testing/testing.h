@@ -29,7 +29,9 @@ std::filesystem::path BinaryDir();
 // The built vggt-slam executable.
 std::filesystem::path CliPath();
 
-// A fresh, empty folder under the system temp dir, unique per call.
+// A fresh, empty folder under the system temp dir, unique per call. Removed
+// after the test program's last test when all its tests passed (kept after a
+// failure, or always with $VGGT_SLAM_KEEP_TEST_DIRS set).
 std::filesystem::path MakeTempDir(const std::string& label);
 
 // Runs a shell command; returns its exit code and captures stdout and stderr.
