@@ -20,20 +20,16 @@
 #include <c10/core/InferenceMode.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
-#include <cstdlib>
-#include <ctime>
-#include <optional>
 #include <string>
 #include <vector>
 
 #include "pe_core_model.h"
+#include "timing.h"
 #include "torch_compat.h"
 #include "torch_device.h"
 #include "vggt_model.h"
 #include "vggt_slam/nn/clip_tokenizer.h"
-#include "vggt_slam/util/string.h"
 #include "weights.h"
 #ifdef VGGT_SLAM_BENCHMARK_QUERY
 #include "vggt_slam/pipeline/query.h"
@@ -42,51 +38,10 @@
 namespace vggt_slam::nn {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-
-double CpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
-struct Timing {
-  double wall = 0, cpu = 0;
-};
-
-// Wall and CPU seconds of one call of f.
-template <typename F>
-Timing Once(F&& f) {
-  const auto start = Clock::now();
-  const double cpu_start = CpuSeconds();
-  f();
-  return {std::chrono::duration<double>(Clock::now() - start).count(),
-          CpuSeconds() - cpu_start};
-}
-
-// Median wall and CPU seconds of `repeats` calls of f (after one warm-up).
-template <typename F>
-Timing Median(int repeats, F&& f) {
-  f();
-  std::vector<double> wall, cpu;
-  for (int i = 0; i < repeats; ++i) {
-    const Timing t = Once(f);
-    wall.push_back(t.wall);
-    cpu.push_back(t.cpu);
-  }
-  std::sort(wall.begin(), wall.end());
-  std::sort(cpu.begin(), cpu.end());
-  return {wall[wall.size() / 2], cpu[cpu.size() / 2]};
-}
-
-int ParsePositive(const std::string& flag, const std::string& value) {
-  const std::optional<long long> parsed = ParseInt(value);
-  if (!parsed || *parsed < 1) {
-    std::fprintf(stderr, "%s must be a positive integer\n", flag.c_str());
-    std::exit(2);
-  }
-  return static_cast<int>(*parsed);
-}
+using bench::Median;
+using bench::Once;
+using bench::ParsePositive;
+using bench::Timing;
 
 // A one-word query, a 10-word sentence and a text of about 70 tokens (cut to
 // the context length): the text tower runs up to each one's end token.

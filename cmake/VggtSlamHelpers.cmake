@@ -26,8 +26,8 @@ endfunction()
 # One GoogleTest executable per source file; every test case becomes a CTest
 # test with the given labels, run from the project root so that relative data
 # paths such as ../shared work as documented. Its precompiled header is that
-# of PCH (default vggt_slam_test_pch: GoogleTest), which must be built with
-# the same flags.
+# of PCH (default vggt_slam_test_pch: GoogleTest; none for tests that link
+# torch directly), which must be built with the same flags.
 function(vggt_slam_add_test name)
   cmake_parse_arguments(ARG "" "TIMEOUT;PCH" "SOURCES;DEPS;LABELS" ${ARGN})
   if(NOT VGGT_SLAM_BUILD_TESTS)
@@ -39,10 +39,17 @@ function(vggt_slam_add_test name)
   add_executable(${name} ${ARG_SOURCES})
   target_compile_options(${name} PRIVATE ${VGGT_SLAM_WARNINGS})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} vggt_slam::testing GTest::gtest GTest::gtest_main)
-  if(NOT ARG_PCH)
+  # Tests that link torch directly get its compile definitions (Debian's
+  # libtorch 1.13 defines _GLIBCXX_USE_CXX11_ABI), which a PCH made without
+  # them would refuse: they take none unless they name one made with torch.
+  if(NOT ARG_PCH AND NOT "torch" IN_LIST ARG_DEPS)
     set(ARG_PCH vggt_slam_test_pch)  # tests/CMakeLists.txt
   endif()
-  target_precompile_headers(${name} REUSE_FROM ${ARG_PCH})
+  if(ARG_PCH)
+    target_precompile_headers(${name} REUSE_FROM ${ARG_PCH})
+    # A PCH that does not fit is only slower, never an error.
+    target_compile_options(${name} PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-error=invalid-pch>)
+  endif()
   gtest_discover_tests(${name}
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
     # POST_BUILD: CMake 3.25's PRE_TEST mode can leave self-including

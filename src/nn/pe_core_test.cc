@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/testing/fixture_tensors.h"
 #include "vggt_slam/testing/testing.h"
 #include "vggt_slam/util/error.h"
 
@@ -19,13 +20,13 @@ namespace vggt_slam {
 namespace {
 
 std::filesystem::path PeFixture(const std::string& name) {
-  return testing::SourceDir() / "tests/fixtures/pe_core" / name;
+  return testing::RepoFixture("pe_core", name);
 }
 
-const SafetensorsFile& Io() {
-  static const auto io =
-      SafetensorsFile::Open(PeFixture("pe_core_tiny.io.safetensors"));
-  return *io;
+const TensorSource& Io() {
+  static const testing::FixtureTensors io(
+      PeFixture("pe_core_tiny.io.safetensors"));
+  return io;
 }
 
 PeCoreOptions TinyOptions(const std::filesystem::path& weights) {

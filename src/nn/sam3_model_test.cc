@@ -14,6 +14,7 @@
 
 #include "test_fixtures.h"
 #include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/testing/fixture_tensors.h"
 
 namespace vggt_slam::nn {
 namespace {
@@ -23,13 +24,13 @@ using testing::MaxAbsDiff;
 using testing::RecordError;
 
 std::filesystem::path Sam3Fixture(const std::string& name) {
-  return vggt_slam::testing::SourceDir() / "tests/fixtures/sam3" / name;
+  return vggt_slam::testing::RepoFixture("sam3", name);
 }
 
-const SafetensorsFile& Io() {
-  static const auto io =
-      SafetensorsFile::Open(Sam3Fixture("sam3_tiny.io.safetensors"));
-  return *io;
+const TensorSource& Io() {
+  static const vggt_slam::testing::FixtureTensors io(
+      Sam3Fixture("sam3_tiny.io.safetensors"));
+  return io;
 }
 
 // The tiny model with the fixture weights, in float32.

@@ -15,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/testing/fixture_tensors.h"
 #include "vggt_slam/testing/testing.h"
 #include "vggt_slam/util/error.h"
 
@@ -27,13 +28,13 @@ namespace {
 constexpr bool kLibtorch2 = TORCH_VERSION_MAJOR >= 2;
 
 std::filesystem::path Sam3Fixture(const std::string& name) {
-  return testing::SourceDir() / "tests/fixtures/sam3" / name;
+  return testing::RepoFixture("sam3", name);
 }
 
-const SafetensorsFile& Io() {
-  static const auto io =
-      SafetensorsFile::Open(Sam3Fixture("sam3_tiny.io.safetensors"));
-  return *io;
+const TensorSource& Io() {
+  static const testing::FixtureTensors io(
+      Sam3Fixture("sam3_tiny.io.safetensors"));
+  return io;
 }
 
 Sam3Options TinyOptions(const std::filesystem::path& weights) {

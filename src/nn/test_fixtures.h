@@ -25,7 +25,7 @@ inline std::shared_ptr<const SafetensorsFile> OpenFixture(
 }
 
 // A copy of a fixture tensor as an ATen tensor of the file's dtype.
-inline at::Tensor FixtureTensor(const SafetensorsFile& file,
+inline at::Tensor FixtureTensor(const TensorSource& file,
                                 const std::string& name) {
   const TensorView& view = file.Get(name);
   at::ScalarType type = at::kFloat;

@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "vggt_slam/io/safetensors.h"
+#include "vggt_slam/testing/fixture_tensors.h"
 #include "vggt_slam/testing/testing.h"
 
 namespace vggt_slam {
@@ -19,7 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 
 fs::path PeCoreFixture(const std::string& name) {
-  return testing::SourceDir() / "tests/fixtures/pe_core" / name;
+  return testing::RepoFixture("pe_core", name);
 }
 
 PeCoreOptions TinyOptions() {
@@ -33,7 +34,7 @@ PeCoreOptions TinyOptions() {
 }
 
 // Frame i of the fixture as decoded by the reference (H, W, 3 U8).
-ImageU8 FixtureFrame(const SafetensorsFile& io, int i) {
+ImageU8 FixtureFrame(const TensorSource& io, int i) {
   const TensorView& view = io.Get("frame" + std::to_string(i) + ".rgb_u8");
   ImageU8 image(
       static_cast<int>(view.shape[1]), static_cast<int>(view.shape[0]), 3);
@@ -54,8 +55,8 @@ TEST(KeyframeEmbedderTest, RowsAreTheReferenceImageEmbeddings) {
   EXPECT_EQ(embedder.ConfigName(), "pe-core-tiny-test");
   EXPECT_EQ(embedder.ModelId().rfind("pe-core-tiny-test@", 0), 0u);
   EXPECT_EQ(embedder.Describe(), "PE-Core pe-core-tiny-test, cpu, fp32");
-  const auto io =
-      SafetensorsFile::Open(PeCoreFixture("pe_core_tiny.io.safetensors"));
+  const auto io = std::make_shared<testing::FixtureTensors>(
+      PeCoreFixture("pe_core_tiny.io.safetensors"));
   std::vector<KeyframeImage> keyframes(3);
   std::vector<const KeyframeImage*> frames;
   for (int i = 0; i < 3; ++i) {
