@@ -4,6 +4,8 @@
 #include <malloc.h>
 #endif
 
+#include <ATen/Parallel.h>
+
 #include <atomic>
 
 #include "vggt_slam/util/logging.h"
@@ -47,7 +49,7 @@ at::Tensor LinearMap(const at::Tensor& x,
   const int64_t features = input.size(-1);
   const int64_t rows = features > 0 ? input.numel() / features : 0;
   if (!input.is_cpu() || input.scalar_type() != at::kFloat || rows == 0 ||
-      rows > kFewRowsLinear) {
+      rows > kFewRowsLinear || at::get_num_threads() < 2) {
     return at::linear(input, weight, bias);
   }
   at::Tensor out = at::matmul(weight, input.reshape({rows, features}).t()).t();
