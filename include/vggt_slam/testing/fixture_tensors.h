@@ -42,14 +42,15 @@ class FixtureTensors final : public TensorSource {
     }
     std::sort(paths.begin() + 1, paths.end());
     for (const auto& path : paths) {
-      parts_.push_back(SafetensorsFile::Open(path));
-      for (const std::string& name : parts_.back()->names()) {
-        if (Contains(name) && Part(name) != parts_.back().get()) {
+      const auto part = SafetensorsFile::Open(path);
+      for (const std::string& name : part->names()) {
+        if (Contains(name)) {
           VGGT_SLAM_THROW_INPUT(path.string()
                                 << ": " << name << " is in another part too");
         }
         names_.push_back(name);
       }
+      parts_.push_back(part);
     }
   }
 
