@@ -13,10 +13,21 @@ option(VGGT_SLAM_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(VGGT_SLAM_BUILD_BENCHMARKS "Build the benchmarks in benchmarks/" ON)
 option(VGGT_SLAM_SANITIZE "Build everything with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(VGGT_SLAM_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(VGGT_SLAM_USE_LLD "Link with lld where the compiler accepts -fuse-ld=lld" ON)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(GNUInstallDirs)
 include(VggtSlamHelpers)
+
+# lld links a test against libtorch, OpenCV and Ceres in ~0.2 s against GNU
+# ld's ~2.2 s; with ~200 test and tool executables that is minutes of CI.
+if(VGGT_SLAM_USE_LLD)
+  include(CheckLinkerFlag)
+  check_linker_flag(CXX "-fuse-ld=lld" VGGT_SLAM_HAVE_LLD)
+  if(VGGT_SLAM_HAVE_LLD)
+    add_link_options(-fuse-ld=lld)
+  endif()
+endif()
 
 if(VGGT_SLAM_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

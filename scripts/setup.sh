@@ -16,7 +16,7 @@ cd "$(dirname "$0")/.."
 
 readonly torch_version=2.11.0
 packages=(
-  build-essential cmake pkg-config python3-venv
+  build-essential cmake pkg-config python3-venv lld
   libeigen3-dev libceres-dev libsuitesparse-dev
   libopencv-dev libopenimageio-dev python3-imath openimageio-tools libflann-dev liblz4-dev libqhull-dev
   libtorch-dev nlohmann-json3-dev libcli11-dev libzip-dev libpng-dev libjpeg-dev libssl-dev libicu-dev zlib1g-dev
