@@ -34,7 +34,11 @@ void PrintDetections(const DetectResult& result) {
               << FormatFixed(c.z(), 3) << ")  extents " << FormatFixed(e.x(), 3)
               << " x " << FormatFixed(e.y(), 3) << " x "
               << FormatFixed(e.z(), 3) << "  " << detection.points.size()
-              << " points\n";
+              << " points, object " << detection.object << "\n";
+  }
+  if (result.objects.size() < result.detections.size()) {
+    std::cout << "  " << result.objects.size() << " objects after merging "
+              << "the keyframes' detections\n";
   }
   std::cout << "wrote " << result.json_path.string() << ", "
             << result.ply_path.string() << ", " << result.overlay_path.string()
@@ -102,6 +106,11 @@ int RunQuery(int argc, char** argv) {
                   options.detect_top_k,
                   "Best keyframes segmented (of the ranking)")
       ->check(CLI::PositiveNumber);
+  app->add_option("--merge_overlap",
+                  options.merge_overlap,
+                  "Detections from different keyframes are one object when "
+                  "this share of one's points lies in the other's box, in "
+                  "(0, 1]");
   AddNamedOption(*app,
                  "--box",
                  &options.box,

@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "vggt_slam/io/image.h"
@@ -16,6 +17,7 @@
 #include "vggt_slam/nn/pe_core.h"
 #include "vggt_slam/nn/sam3.h"
 #include "vggt_slam/testing/testing.h"
+#include "vggt_slam/util/file.h"
 
 namespace vggt_slam {
 namespace {
@@ -245,6 +247,44 @@ TEST_F(QueryCommandTest, SegmenterBoxesEveryKeptInstanceOfTheBestKeyframe) {
       << run.out;
   EXPECT_GT(ReadImage(folder / "q_detections.png").width, 0);
   EXPECT_GT(fs::file_size(folder / "q_detections.ply"), 0u);
+}
+
+// The best three keyframes: every detection belongs to exactly one object,
+// objects never hold two detections of one keyframe, and the PLY holds the
+// objects' points and boxes.
+TEST_F(QueryCommandTest, DetectionsOfTheTopKeyframesAreMergedIntoObjects) {
+  const fs::path folder = testing::MakeTempDir("query_merge");
+  const testing::CommandResult run = Cli(
+      "query --device cpu --input_path " + Quoted(Out()) +
+      " --text 'a kitchen counter' --output_path " + Quoted(folder / "q.json") +
+      TinySam3Flags() + " --keep_threshold 0 --detect_top_k 3");
+  ASSERT_EQ(run.exit_code, 0) << run.err;
+  const json written = json::parse(std::ifstream(folder / "q_detections.json"));
+  const json& detections = written.at("detections");
+  const json& objects = written.at("objects");
+  ASSERT_GE(objects.size(), 1u);
+  ASSERT_LE(objects.size(), detections.size());
+  std::vector<int> owner(detections.size(), -1);
+  int num_points = 0;
+  for (size_t o = 0; o < objects.size(); ++o) {
+    std::set<std::string> keyframes;
+    for (int d : objects[o].at("detections")) {
+      ASSERT_EQ(owner.at(d), -1) << d;
+      owner[d] = static_cast<int>(o);
+      EXPECT_EQ(detections[d].at("object"), o);
+      EXPECT_TRUE(keyframes.insert(detections[d].at("image_name")).second);
+    }
+    num_points += objects[o].at("num_points").get<int>();
+  }
+  EXPECT_EQ(std::count(owner.begin(), owner.end(), -1), 0);
+  const std::string ply = ReadTextFile(folder / "q_detections.ply");
+  EXPECT_NE(ply.find("element vertex " +
+                     std::to_string(num_points + 8 * objects.size()) + "\n"),
+            std::string::npos);
+  ExpectOneLineError(
+      Cli("query --device cpu --input_path " + Quoted(Out()) +
+          " --text backpack" + TinySam3Flags() + " --merge_overlap 0"),
+      "--merge_overlap");
 }
 
 // Nothing above the threshold is a result: an empty list, one line, exit 0.

@@ -340,6 +340,11 @@ std::array<Eigen::Vector3d, 8> OrientedBox::Corners() const {
   return corners;
 }
 
+bool OrientedBox::Contains(const Eigen::Vector3d& point, double slack) const {
+  const Eigen::Vector3d local = rotation.transpose() * (point - center);
+  return ((local.cwiseAbs() - 0.5 * extents).array() <= slack).all();
+}
+
 const std::array<std::array<int, 2>, 12>& OrientedBox::Edges() {
   // Corners differing in one bit.
   static const std::array<std::array<int, 2>, 12> edges{{{0, 1},
@@ -451,6 +456,16 @@ OrientedBox FitMinVolumeBox(const Points& points) {
 OrientedBox FitBox(const Points& points, BoxMethod method) {
   return method == BoxMethod::kPca ? FitPcaBox(points)
                                    : FitMinVolumeBox(points);
+}
+
+double FractionInside(const OrientedBox& box, const Points& points) {
+  if (points.empty()) return 0.0;
+  const double slack = 1e-9 * box.extents.maxCoeff();
+  const auto inside =
+      std::count_if(points.begin(), points.end(), [&](const auto& point) {
+        return box.Contains(point, slack);
+      });
+  return static_cast<double>(inside) / static_cast<double>(points.size());
 }
 
 }  // namespace vggt_slam

@@ -237,6 +237,34 @@ TEST(ParseBoxMethodTest, NamesRoundTripAndUnknownIsRefused) {
       testing::InputErrorOf([] { ParseBoxMethod("aabb"); }), "--box"));
 }
 
+// A rotated, off-centre box: its own surface samples and corners are inside
+// (faces included), points beyond a face along each axis are not, and a set
+// of which a known share lies beyond gives that share.
+TEST(FractionInsideTest, CountsFacesAsInsideAndPointsBeyondAsOutside) {
+  std::mt19937 rng(11);
+  OrientedBox box;
+  box.center = Eigen::Vector3d(0.3, -1.2, 2.0);
+  box.rotation = RandomRotation(&rng);
+  box.extents = Eigen::Vector3d(0.8, 0.5, 0.2);
+  Points points = SampleSurface(box, 300, &rng);
+  for (const Eigen::Vector3d& corner : box.Corners()) points.push_back(corner);
+  EXPECT_EQ(FractionInside(box, points), 1.0);
+  for (int axis = 0; axis < 3; ++axis) {
+    const Eigen::Vector3d beyond =
+        box.center + box.rotation.col(axis) * (0.5 * box.extents[axis] + 1e-3);
+    EXPECT_FALSE(box.Contains(beyond)) << axis;
+    EXPECT_TRUE(box.Contains(beyond, 2e-3)) << axis;
+  }
+  Points outside;
+  for (const Eigen::Vector3d& p : points) {
+    outside.push_back(p + box.rotation.col(1) * box.extents[1] * 1.5);
+  }
+  Points mixed(points.begin(), points.begin() + 100);
+  mixed.insert(mixed.end(), outside.begin(), outside.begin() + 300);
+  EXPECT_DOUBLE_EQ(FractionInside(box, mixed), 0.25);
+  EXPECT_EQ(FractionInside(box, {}), 0.0);
+}
+
 // Random anisotropic sets: both boxes hold every point with a proper
 // rotation, and the minimum-volume box is no larger than the PCA box or
 // Open3D's oriented box (run through its Python bindings).

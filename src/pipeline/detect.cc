@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -33,27 +34,47 @@ const std::array<std::array<uint8_t, 3>, 6> kPalette{{{230, 25, 75},
 
 json Vector(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
 
-json DetectionJson(const Detection& d) {
+// The box's centre, rotation (as a matrix and a quaternion), extents and
+// volume.
+json BoxJson(const OrientedBox& box) {
   json rotation = json::array();
   for (int r = 0; r < 3; ++r) {
     rotation.push_back(
-        {d.box.rotation(r, 0), d.box.rotation(r, 1), d.box.rotation(r, 2)});
+        {box.rotation(r, 0), box.rotation(r, 1), box.rotation(r, 2)});
   }
-  const Eigen::Vector4d q = QuaternionXyzwFromRotation(d.box.rotation);
-  return {{"image_name", d.image_name},
-          {"keyframe_index", d.keyframe_index},
-          {"instance", d.instance},
-          {"score", d.score},
-          {"presence", d.presence},
-          {"center", Vector(d.box.center)},
+  const Eigen::Vector4d q = QuaternionXyzwFromRotation(box.rotation);
+  return {{"center", Vector(box.center)},
           {"rotation", rotation},
           {"quaternion_xyzw", {q.x(), q.y(), q.z(), q.w()}},
-          {"extents", Vector(d.box.extents)},
-          {"volume", d.box.Volume()},
-          {"num_points", d.points.size()},
-          {"num_mask_pixels", d.num_mask_pixels},
-          {"num_lifted", d.num_lifted},
-          {"num_outliers", d.num_outliers}};
+          {"extents", Vector(box.extents)},
+          {"volume", box.Volume()}};
+}
+
+json DetectionJson(const Detection& d) {
+  json out = {{"image_name", d.image_name},
+              {"keyframe_index", d.keyframe_index},
+              {"instance", d.instance},
+              {"object", d.object},
+              {"score", d.score},
+              {"presence", d.presence}};
+  out.update(BoxJson(d.box));
+  out.update({{"num_points", d.points.size()},
+              {"num_mask_pixels", d.num_mask_pixels},
+              {"num_lifted", d.num_lifted},
+              {"num_outliers", d.num_outliers}});
+  return out;
+}
+
+json ObjectJson(const DetectedObject& object,
+                const std::vector<Detection>& detections) {
+  json names = json::array();
+  for (int d : object.detections) names.push_back(detections[d].image_name);
+  json out = {{"detections", object.detections},
+              {"image_names", names},
+              {"score", object.score}};
+  out.update(BoxJson(object.box));
+  out["num_points"] = object.num_points;
+  return out;
 }
 
 template <typename T>
@@ -63,30 +84,35 @@ void Put(const T& value, std::string* out) {
   std::memcpy(out->data() + at, &value, sizeof(T));
 }
 
-// Binary little-endian PLY: every object point, then the 8 corners of each
-// box as vertices, and the box's 12 edges as an edge element between those
-// corners (Open3D's read_line_set).
+// Binary little-endian PLY: every object's points (those of all its
+// detections), then the 8 corners of each object's box as vertices, and the
+// boxes' 12 edges as an edge element between those corners (Open3D's
+// read_line_set).
 void WriteDetectionsPly(const fs::path& path,
-                        const std::vector<Detection>& detections) {
+                        const std::vector<Detection>& detections,
+                        const std::vector<DetectedObject>& objects) {
   size_t num_points = 0;
-  for (const Detection& d : detections) num_points += d.points.size();
-  const size_t num_vertices = num_points + 8 * detections.size();
+  for (const DetectedObject& object : objects) num_points += object.num_points;
+  const size_t num_vertices = num_points + 8 * objects.size();
   std::string body;
   const auto vertex = [&](const Eigen::Vector3d& xyz,
                           const std::array<uint8_t, 3>& rgb) {
     for (int i = 0; i < 3; ++i) Put(static_cast<float>(xyz[i]), &body);
     for (uint8_t c : rgb) Put(c, &body);
   };
-  for (const Detection& d : detections) {
-    for (size_t i = 0; i < d.points.size(); ++i)
-      vertex(d.points[i], d.colors[i]);
+  for (const DetectedObject& object : objects) {
+    for (int index : object.detections) {
+      const Detection& d = detections[index];
+      for (size_t i = 0; i < d.points.size(); ++i)
+        vertex(d.points[i], d.colors[i]);
+    }
   }
-  for (size_t b = 0; b < detections.size(); ++b) {
-    for (const Eigen::Vector3d& corner : detections[b].box.Corners()) {
+  for (size_t b = 0; b < objects.size(); ++b) {
+    for (const Eigen::Vector3d& corner : objects[b].box.Corners()) {
       vertex(corner, kPalette[b % kPalette.size()]);
     }
   }
-  for (size_t b = 0; b < detections.size(); ++b) {
+  for (size_t b = 0; b < objects.size(); ++b) {
     const int32_t first = static_cast<int32_t>(num_points + 8 * b);
     for (const std::array<int, 2>& edge : OrientedBox::Edges()) {
       Put(first + edge[0], &body);
@@ -97,31 +123,31 @@ void WriteDetectionsPly(const fs::path& path,
   const std::string header =
       "ply\nformat binary_little_endian 1.0\n"
       "comment vggt-slam detections: object points, then 8 box corners per "
-      "detection\n"
+      "object\n"
       "element vertex " +
       std::to_string(num_vertices) +
       "\nproperty float x\nproperty float y\nproperty float z\n"
       "property uchar red\nproperty uchar green\nproperty uchar blue\n"
       "element edge " +
-      std::to_string(12 * detections.size()) +
+      std::to_string(12 * objects.size()) +
       "\nproperty int vertex1\nproperty int vertex2\n"
       "property uchar red\nproperty uchar green\nproperty uchar blue\n"
       "end_header\n";
   WriteFileAtomically(path, [&](std::ostream& out) { out << header << body; });
 }
 
-cv::Scalar OverlayColour(int detection) {
-  const std::array<uint8_t, 3>& rgb = kPalette[detection % kPalette.size()];
+cv::Scalar OverlayColour(int object) {
+  const std::array<uint8_t, 3>& rgb = kPalette[object % kPalette.size()];
   return cv::Scalar(rgb[0], rgb[1], rgb[2]);  // the tile is RGB
 }
 
 // One keyframe of the overlay: its image with each kept instance's mask
 // tinted and outlined, labelled with score x presence, in the colour of its
-// detection (`detection_of`, the index into the detections; grey for an
-// instance without a box, -1).
+// object (`object_of`, the index into the objects; grey for an instance
+// without a box, -1).
 cv::Mat OverlayTile(const ImageU8& image,
                     const std::vector<KeptInstance>& kept,
-                    const std::vector<int>& detection_of) {
+                    const std::vector<int>& object_of) {
   cv::Mat tile;
   cv::Mat(image.height,
           image.width,
@@ -129,9 +155,8 @@ cv::Mat OverlayTile(const ImageU8& image,
           const_cast<uint8_t*>(image.pixels.data()))
       .copyTo(tile);
   for (size_t i = 0; i < kept.size(); ++i) {
-    const cv::Scalar colour = detection_of[i] < 0
-                                  ? cv::Scalar(160, 160, 160)
-                                  : OverlayColour(detection_of[i]);
+    const cv::Scalar colour = object_of[i] < 0 ? cv::Scalar(160, 160, 160)
+                                               : OverlayColour(object_of[i]);
     cv::Mat mask;
     cv::Mat(kept[i].mask.rows(),
             kept[i].mask.cols(),
@@ -203,9 +228,69 @@ bool DetectOptions::Check(std::string* why) const {
       !Trim(text).empty(), "--text", "'" + text + "'", "a non-empty text");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       !keyframes.empty(), "keyframes", "none", "at least one keyframe");
+  VGGT_SLAM_CHECK_OPTION_NAMED(merge_overlap > 0.0 && merge_overlap <= 1.0,
+                               "--merge_overlap",
+                               merge_overlap,
+                               "in (0, 1]");
   VGGT_SLAM_CHECK_NESTED_OPTIONS(instances);
   VGGT_SLAM_CHECK_NESTED_OPTIONS(outliers);
   return true;
+}
+
+std::vector<DetectedObject> MergeDetections(std::vector<Detection>* detections,
+                                            BoxMethod method,
+                                            double min_overlap) {
+  std::vector<Detection>& all = *detections;
+  const auto rank = [&](int d) { return all[d].score * all[d].presence; };
+  std::vector<int> order(all.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
+    return rank(a) > rank(b);
+  });
+  std::vector<DetectedObject> objects;
+  std::vector<std::vector<Eigen::Vector3d>> object_points;
+  for (const int d : order) {
+    Detection& detection = all[d];
+    int best = -1;
+    double best_overlap = 0.0;
+    for (size_t o = 0; o < objects.size(); ++o) {
+      const bool seen_here =
+          std::any_of(objects[o].detections.begin(),
+                      objects[o].detections.end(),
+                      [&](int member) {
+                        return all[member].image_name == detection.image_name;
+                      });
+      if (seen_here) continue;
+      const double overlap =
+          std::max(FractionInside(objects[o].box, detection.points),
+                   FractionInside(detection.box, object_points[o]));
+      if (overlap >= min_overlap && overlap > best_overlap) {
+        best = static_cast<int>(o);
+        best_overlap = overlap;
+      }
+    }
+    if (best < 0) {
+      detection.object = static_cast<int>(objects.size());
+      DetectedObject object;
+      object.detections = {d};
+      object.score = rank(d);
+      object.box = detection.box;
+      object.num_points = static_cast<int>(detection.points.size());
+      objects.push_back(std::move(object));
+      object_points.push_back(detection.points);
+      continue;
+    }
+    detection.object = best;
+    DetectedObject& object = objects[best];
+    std::vector<Eigen::Vector3d>& points = object_points[best];
+    object.detections.push_back(d);
+    points.insert(
+        points.end(), detection.points.begin(), detection.points.end());
+    object.num_points = static_cast<int>(points.size());
+    // The union holds each member's box-worthy set, so it fits too.
+    object.box = FitBox(points, method);
+  }
+  return objects;
 }
 
 std::vector<KeptInstance> KeepInstances(const Segmentation& segmentation,
@@ -269,22 +354,29 @@ DetectResult RunDetect(const DetectOptions& options,
     CreateWritableDirectory(result.json_path.parent_path());
   }
 
-  std::vector<cv::Mat> tiles;
+  // Per keyframe, its image and kept instances and, per kept instance, the
+  // index of its detection (-1: none), for the overlay after the merge.
+  struct SearchedKeyframe {
+    ImageU8 image;
+    std::vector<KeptInstance> kept;
+    std::vector<int> detection_of;
+  };
+  std::vector<SearchedKeyframe> searched;
   for (const std::string& name : options.keyframes) {
     Timer timer;
     const KeyframeLifter lifter(options.input_path, name);
     result.lift_s += timer.ElapsedSeconds();
     timer.Restart();
-    const ImageU8& image = lifter.image();
-    const std::vector<KeptInstance> kept =
-        KeepInstances(segmenter.Segment(image, options.text),
-                      image.width,
-                      image.height,
+    SearchedKeyframe keyframe;
+    keyframe.image = lifter.image();
+    keyframe.kept =
+        KeepInstances(segmenter.Segment(keyframe.image, options.text),
+                      keyframe.image.width,
+                      keyframe.image.height,
                       options.instances);
     result.segment_s += timer.ElapsedSeconds();
-    std::vector<int> detection_of;
-    for (const KeptInstance& instance : kept) {
-      detection_of.push_back(-1);
+    for (const KeptInstance& instance : keyframe.kept) {
+      keyframe.detection_of.push_back(-1);
       timer.Restart();
       const LiftedPoints lifted = lifter.Lift(instance.mask);
       result.lift_s += timer.ElapsedSeconds();
@@ -316,16 +408,28 @@ DetectResult RunDetect(const DetectOptions& options,
         continue;
       }
       result.box_s += timer.ElapsedSeconds();
-      detection_of.back() = static_cast<int>(result.detections.size());
+      keyframe.detection_of.back() = static_cast<int>(result.detections.size());
       result.detections.push_back(std::move(detection));
     }
-    tiles.push_back(OverlayTile(image, kept, detection_of));
+    searched.push_back(std::move(keyframe));
   }
+  const Timer merge_timer;
+  result.objects =
+      MergeDetections(&result.detections, options.box, options.merge_overlap);
+  result.box_s += merge_timer.ElapsedSeconds();
 
+  std::vector<cv::Mat> tiles;
+  for (const SearchedKeyframe& keyframe : searched) {
+    std::vector<int> object_of;
+    for (int d : keyframe.detection_of) {
+      object_of.push_back(d < 0 ? -1 : result.detections[d].object);
+    }
+    tiles.push_back(OverlayTile(keyframe.image, keyframe.kept, object_of));
+  }
   const std::string text_json = DetectResultJson(result);
   WriteFileAtomically(result.json_path,
                       [&](std::ostream& out) { out << text_json; });
-  WriteDetectionsPly(result.ply_path, result.detections);
+  WriteDetectionsPly(result.ply_path, result.detections, result.objects);
   WriteOverlay(result.overlay_path, tiles);
   return result;
 }
@@ -335,11 +439,16 @@ std::string DetectResultJson(const DetectResult& result) {
   for (const Detection& d : result.detections) {
     detections.push_back(DetectionJson(d));
   }
+  json objects = json::array();
+  for (const DetectedObject& object : result.objects) {
+    objects.push_back(ObjectJson(object, result.detections));
+  }
   const json out = {{"format", kFormat},
                     {"text", result.text},
                     {"segmenter", result.segmenter},
                     {"box", BoxMethodName(result.box)},
                     {"detections", detections},
+                    {"objects", objects},
                     {"skipped", result.skipped},
                     {"ply", result.ply_path.string()},
                     {"overlay", result.overlay_path.string()},

@@ -44,36 +44,42 @@ Eigen::Matrix3d Intrinsics() {
   return k;
 }
 
-// OUT/cache with one submap of one frame and keyframes.json.
-fs::path MakeReconstruction() {
+// OUT/cache with one submap and keyframes.json: `views` keyframes that see
+// the plate alike (plate.png, then plate_1.png, ...).
+fs::path MakeReconstruction(int views = 1) {
   const fs::path out = testing::MakeTempDir("detect_unit");
-  const fs::path image = out / "plate.png";
-  WriteImage(image, ImageU8(kWidth, kHeight, 3, 90));
   SubmapRecord record;
   record.prediction.submap_index = 0;
-  FramePrediction frame;
-  frame.keyframe_index = 0;
-  frame.image_name = "plate.png";
-  frame.intrinsics = Intrinsics();
-  frame.depth = ImageF::Constant(kHeight, kWidth, 3.0f);
-  frame.depth.block(kV0, kU0, kV1 - kV0, kU1 - kU0).setConstant(kPlateDepth);
-  frame.confidence = ImageF::Constant(kHeight, kWidth, 2.0f);
-  record.prediction.frames.push_back(frame);
-  record.frame_info.push_back({0, kWidth, kHeight});
+  std::vector<KeyframeGeometry> keyframes;
+  for (int view = 0; view < views; ++view) {
+    const std::string name =
+        view == 0 ? "plate.png" : "plate_" + std::to_string(view) + ".png";
+    WriteImage(out / name, ImageU8(kWidth, kHeight, 3, 90));
+    FramePrediction frame;
+    frame.keyframe_index = view;
+    frame.image_name = name;
+    frame.intrinsics = Intrinsics();
+    frame.depth = ImageF::Constant(kHeight, kWidth, 3.0f);
+    frame.depth.block(kV0, kU0, kV1 - kV0, kU1 - kU0).setConstant(kPlateDepth);
+    frame.confidence = ImageF::Constant(kHeight, kWidth, 2.0f);
+    record.prediction.frames.push_back(frame);
+    record.frame_info.push_back({view, kWidth, kHeight});
+    KeyframeGeometry keyframe;
+    keyframe.keyframe_index = view;
+    keyframe.image_name = name;
+    keyframe.image_path = out / name;
+    keyframe.submap = 0;
+    keyframe.frame = view;
+    keyframe.original_width = kWidth;
+    keyframe.original_height = kHeight;
+    keyframe.world_from_node = WorldFromNode();
+    keyframe.intrinsics = Intrinsics();
+    keyframe.confidence_threshold = 1.0f;
+    keyframes.push_back(keyframe);
+  }
   fs::create_directories(out / "cache");
   WriteSubmapRecord(SubmapCachePath(out / "cache", 0), record);
-  KeyframeGeometry keyframe;
-  keyframe.keyframe_index = 0;
-  keyframe.image_name = "plate.png";
-  keyframe.image_path = image;
-  keyframe.submap = 0;
-  keyframe.frame = 0;
-  keyframe.original_width = kWidth;
-  keyframe.original_height = kHeight;
-  keyframe.world_from_node = WorldFromNode();
-  keyframe.intrinsics = Intrinsics();
-  keyframe.confidence_threshold = 1.0f;
-  WriteKeyframeGeometry(KeyframeGeometryPath(out), {keyframe});
+  WriteKeyframeGeometry(KeyframeGeometryPath(out), keyframes);
   return out;
 }
 
@@ -241,6 +247,121 @@ TEST(RunDetectTest, BadOptionsAndReconstructionsWithoutDepthAreRefused) {
   EXPECT_TRUE(testing::Contains(
       testing::InputErrorOf([&] { RunDetect(options, segmenter); }),
       "outliers.num_neighbors"));
+}
+
+// Two keyframes see the plate alike: two detections, one object whose box
+// is the plate's, drawn once in the PLY.
+TEST(RunDetectTest, TheSameObjectInTwoKeyframesIsMergedIntoOne) {
+  const fs::path out = MakeReconstruction(2);
+  PlateSegmenter segmenter;
+  DetectOptions options = PlateOptions(out);
+  options.keyframes = {"plate.png", "plate_1.png"};
+  const DetectResult result = RunDetect(options, segmenter);
+  ASSERT_EQ(result.detections.size(), 2u);
+  ASSERT_EQ(result.objects.size(), 1u);
+  const DetectedObject& object = result.objects[0];
+  EXPECT_EQ(object.detections, (std::vector<int>{0, 1}));
+  EXPECT_FLOAT_EQ(object.score, 0.9f * 0.8f);
+  EXPECT_EQ(object.num_points, 2 * (kU1 - kU0) * (kV1 - kV0));
+  EXPECT_LT((object.box.extents - result.detections[0].box.extents).norm(),
+            1e-6);
+  EXPECT_EQ(result.detections[1].object, 0);
+  const json written = json::parse(ReadTextFile(result.json_path));
+  ASSERT_EQ(written.at("objects").size(), 1u);
+  EXPECT_EQ(written.at("objects")[0].at("image_names"),
+            json({"plate.png", "plate_1.png"}));
+  EXPECT_EQ(written.at("detections")[1].at("object"), 0);
+  const testing::CommandResult open3d = testing::RunCommand(
+      "/usr/bin/python3 -c \"import open3d as o3d, sys; "
+      "p = o3d.io.read_point_cloud(sys.argv[1]); "
+      "l = o3d.io.read_line_set(sys.argv[1]); "
+      "print(len(p.points), len(l.lines))\" " +
+      result.ply_path.string());
+  ASSERT_EQ(open3d.exit_code, 0) << open3d.err;
+  EXPECT_EQ(open3d.out, std::to_string(object.num_points + 8) + " 12\n");
+  EXPECT_EQ(ReadImage(result.overlay_path).height, 2 * kHeight);
+}
+
+// A detection made of the points of an axis-aligned box of `extents` at
+// `center`, sampled on a grid over the faces that `faces` selects (bit f:
+// face f = 2 * axis + side).
+Detection CuboidDetection(const std::string& image,
+                          float score,
+                          const Eigen::Vector3d& center,
+                          const Eigen::Vector3d& extents,
+                          int faces) {
+  Detection detection;
+  detection.image_name = image;
+  detection.score = score;
+  detection.presence = 1.0f;
+  constexpr int kSteps = 12;
+  for (int f = 0; f < 6; ++f) {
+    if (!(faces >> f & 1)) continue;
+    const int axis = f / 2, u = (axis + 1) % 3, v = (axis + 2) % 3;
+    for (int i = 0; i <= kSteps; ++i) {
+      for (int j = 0; j <= kSteps; ++j) {
+        Eigen::Vector3d local;
+        local[axis] = f % 2 == 0 ? -0.5 : 0.5;
+        local[u] = static_cast<double>(i) / kSteps - 0.5;
+        local[v] = static_cast<double>(j) / kSteps - 0.5;
+        detection.points.push_back(center + local.cwiseProduct(extents));
+      }
+    }
+  }
+  detection.box = FitBox(detection.points, BoxMethod::kMinVolume);
+  return detection;
+}
+
+// A box seen from two sides in two keyframes merges, best first, into the
+// whole box; a far box stays apart; an instance of the first keyframe that
+// overlaps the box stays apart too (the segmenter separated it there).
+TEST(MergeDetectionsTest, PartialViewsMergeAcrossKeyframesOnly) {
+  const Eigen::Vector3d center(1.0, 2.0, 0.5), extents(0.6, 0.4, 0.3);
+  constexpr int kFront = 1 << 0 | 1 << 2 | 1 << 4;  // the three low sides
+  constexpr int kBack = 1 << 1 | 1 << 3 | 1 << 5;
+  std::vector<Detection> detections = {
+      CuboidDetection("a.png", 0.7f, center, extents, kFront),
+      CuboidDetection("b.png", 0.9f, center, extents, kBack),
+      CuboidDetection(
+          "b.png", 0.8f, center + Eigen::Vector3d(3, 0, 0), extents, 63),
+      CuboidDetection("a.png", 0.6f, center, 0.5 * extents, 63)};
+  const std::vector<DetectedObject> objects =
+      MergeDetections(&detections, BoxMethod::kMinVolume, 0.5);
+  ASSERT_EQ(objects.size(), 3u);
+  // Started in rank order: b's back (0.9), the far box (0.8), the inner one
+  // (0.6); a's front (0.7) joined the first.
+  EXPECT_EQ(objects[0].detections, (std::vector<int>{1, 0}));
+  EXPECT_EQ(objects[1].detections, (std::vector<int>{2}));
+  EXPECT_EQ(objects[2].detections, (std::vector<int>{3}));
+  EXPECT_EQ(detections[0].object, 0);
+  EXPECT_EQ(detections[3].object, 2);
+  EXPECT_FLOAT_EQ(objects[0].score, 0.9f);
+  EXPECT_EQ(objects[0].num_points,
+            static_cast<int>(detections[0].points.size() +
+                             detections[1].points.size()));
+  // Each half alone spans the whole box already (its three faces meet the
+  // others at the edges); the merged box is the whole box.
+  EXPECT_LT((objects[0].box.center - center).norm(), 1e-9);
+  Eigen::Vector3d sorted = extents;
+  std::sort(sorted.data(), sorted.data() + 3, std::greater<double>());
+  EXPECT_LT((objects[0].box.extents - sorted).norm(), 1e-9);
+  // Views of two boxes side by side, from two keyframes, share no point.
+  std::vector<Detection> apart = {
+      CuboidDetection("a.png", 0.7f, center, extents, 1 << 0),
+      CuboidDetection(
+          "b.png", 0.9f, center + Eigen::Vector3d(0.3, 0, 0), extents, 1 << 1)};
+  EXPECT_EQ(MergeDetections(&apart, BoxMethod::kMinVolume, 0.5).size(), 2u);
+}
+
+TEST(MergeDetectionsTest, OverlapOutsideZeroToOneIsRefused) {
+  DetectOptions options = PlateOptions(MakeReconstruction());
+  PlateSegmenter segmenter;
+  for (double overlap : {0.0, 1.5}) {
+    options.merge_overlap = overlap;
+    EXPECT_TRUE(testing::Contains(
+        testing::InputErrorOf([&] { RunDetect(options, segmenter); }),
+        "--merge_overlap"));
+  }
 }
 
 }  // namespace

@@ -21,6 +21,8 @@ struct OrientedBox {
   Eigen::Vector3d extents = Eigen::Vector3d::Zero();  // full side lengths
 
   double Volume() const { return extents.prod(); }
+  // Whether `point` lies in the box or within `slack` of it (per axis).
+  bool Contains(const Eigen::Vector3d& point, double slack = 0.0) const;
   // Corner i has the sign (-1 for bit clear, +1 for bit set) of bit a along
   // axis a.
   std::array<Eigen::Vector3d, 8> Corners() const;
@@ -83,5 +85,11 @@ OrientedBox FitMinVolumeBox(const std::vector<Eigen::Vector3d>& points);
 
 OrientedBox FitBox(const std::vector<Eigen::Vector3d>& points,
                    BoxMethod method);
+
+// The share of `points` inside `box` (Contains with a slack of 1e-9 of its
+// largest extent, so that points on a fitted box's faces count); 0 for no
+// points.
+double FractionInside(const OrientedBox& box,
+                      const std::vector<Eigen::Vector3d>& points);
 
 }  // namespace vggt_slam

@@ -77,6 +77,9 @@ struct DetectOptions {
   BoxMethod box = BoxMethod::kMinVolume;  // --box
   InstanceFilterOptions instances;
   OutlierOptions outliers;
+  // Detections from different keyframes overlapping at least this much are
+  // one object (MergeDetections), in (0, 1].
+  double merge_overlap = 0.5;  // --merge_overlap
   // detections.json; empty: INPUT/semantic/detections.json. The PLY and PNG
   // go beside it with the extensions .ply and .png.
   std::filesystem::path output_path;
@@ -96,13 +99,37 @@ struct Detection {
   int num_outliers = 0;                 // dropped by the outlier rule
   std::vector<Eigen::Vector3d> points;  // kept, world frame (box fitted to)
   std::vector<std::array<uint8_t, 3>> colors;
+  int object = -1;  // index in DetectResult::objects
 };
+
+// One object seen in one or more keyframes.
+struct DetectedObject {
+  std::vector<int> detections;  // indices of its detections, best first
+  float score = 0.0f;           // its best detection's score x presence
+  OrientedBox box;              // fitted to all its detections' points
+  int num_points = 0;
+};
+
+// Merges detections of the same object made in different keyframes, greedily
+// and best first (score x presence, then input order). A detection joins the
+// object it overlaps most when the overlap is at least `min_overlap` and the
+// object has no detection from the same keyframe yet (the segmenter already
+// told that image's instances apart); otherwise it starts an object. The
+// overlap is the larger of the share of the detection's points inside the
+// object's box and the share of the object's points inside the detection's
+// box, so that a partial view of an object still joins it. Each object's
+// box is refitted with `method` to the points of all its detections. Sets
+// each detection's `object`; objects come in the order they were started.
+std::vector<DetectedObject> MergeDetections(std::vector<Detection>* detections,
+                                            BoxMethod method,
+                                            double min_overlap);
 
 struct DetectResult {
   std::string text;
   std::string segmenter;  // its Describe()
   BoxMethod box = BoxMethod::kMinVolume;
-  std::vector<Detection> detections;  // in keyframe, then instance order
+  std::vector<Detection> detections;    // in keyframe, then instance order
+  std::vector<DetectedObject> objects;  // MergeDetections of the detections
   // Kept instances with fewer than 4 confident points (or a degenerate
   // set), one line each; they get no box.
   std::vector<std::string> skipped;
@@ -114,8 +141,10 @@ struct DetectResult {
   double box_s = 0.0;
 };
 
-// Segments each keyframe, lifts, filters and fits the kept instances, and
-// writes the three outputs atomically. No kept instance is a result (an
+// Segments each keyframe, lifts, filters and fits the kept instances, merges
+// them into objects, and writes the three outputs atomically (the PLY and
+// the overlay show objects: a merged object's points from every keyframe
+// and its box, in one colour). No kept instance is a result (an
 // empty list), not an error. Throws InputError (one line) for bad options
 // or a reconstruction without keyframe depth.
 DetectResult RunDetect(const DetectOptions& options,

@@ -43,6 +43,7 @@ struct QueryOptions {
   // (NAME_detections.json for an --output_path NAME.json), .ply and .png.
   Sam3Options segmenter;
   int detect_top_k = 1;
+  double merge_overlap = 0.5;             // --merge_overlap (DetectOptions)
   BoxMethod box = BoxMethod::kMinVolume;  // --box
   InstanceFilterOptions instances;        // --mask_threshold, --keep_threshold
 
