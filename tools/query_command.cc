@@ -131,7 +131,8 @@ int RunQuery(int argc, char** argv) {
     std::cout << "query \"" << result.text << "\": " << result.num_keyframes
               << " keyframes, model " << result.model_id << " (text "
               << FormatFixed(result.text_s, 3) << " s, ranking "
-              << FormatFixed(result.rank_s * 1e3, 3) << " ms)\n";
+              << FormatFixed(result.rank_s * 1e3, 3) << " ms, contact sheet "
+              << FormatFixed(result.contact_sheet_s, 3) << " s)\n";
     if (print_tokens) {
       std::cout << "tokens:";
       for (int64_t id : result.tokens) std::cout << ' ' << id;

@@ -171,6 +171,9 @@ void WriteImage(const fs::path& path, const ImageU8& image) {
   // Our pixels are unassociated (straight) alpha, as PNG stores them;
   // without this the writer would divide the colours by alpha.
   spec.attribute("oiio:UnassociatedAlpha", 1);
+  // zlib's fastest level: 2.5x faster than the default 6 (a query's contact
+  // sheet, 1336x252: 28 against 72 ms) for files ~5 % larger.
+  spec.attribute("png:compressionLevel", 1);
   const bool ok =
       output->open(temp.string(), spec) &&
       output->write_image(OIIO::TypeDesc::UINT8, image.pixels.data()) &&

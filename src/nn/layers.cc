@@ -4,7 +4,6 @@
 #include <malloc.h>
 #endif
 
-#include <ATen/Parallel.h>
 
 #include <atomic>
 
@@ -42,6 +41,21 @@ at::Tensor CastTo(const at::Tensor& x, const at::Tensor& like) {
   return x.scalar_type() == like.scalar_type() ? x : x.to(like.scalar_type());
 }
 
+namespace {
+
+// Column counts of weight * x^T for which MKL's SGEMM is fast. Measured on
+// the 96 products of PE-Core-L14's text tower, 2 threads, AMD Zen: 3 columns
+// 0.081 s and 4 columns 0.063 s; 9-15 columns 0.12-0.25 s and 16 columns
+// 0.11 s; 17-31 0.16-0.32 s and 32 0.17 s. Padding to them costs the padded
+// columns' flops, which is less than the slow kernels lose.
+int64_t PaddedRows(int64_t rows) {
+  if (rows == 3) return 4;
+  if (rows <= 8) return rows;
+  return (rows + 15) / 16 * 16;
+}
+
+}  // namespace
+
 at::Tensor LinearMap(const at::Tensor& x,
                      const at::Tensor& weight,
                      const at::Tensor& bias) {
@@ -49,10 +63,21 @@ at::Tensor LinearMap(const at::Tensor& x,
   const int64_t features = input.size(-1);
   const int64_t rows = features > 0 ? input.numel() / features : 0;
   if (!input.is_cpu() || input.scalar_type() != at::kFloat || rows == 0 ||
-      rows > kFewRowsLinear || at::get_num_threads() < 2) {
+      rows > kFewRowsLinear) {
     return at::linear(input, weight, bias);
   }
-  at::Tensor out = at::matmul(weight, input.reshape({rows, features}).t()).t();
+  // x as row-major rows, zero-padded to a column count MKL's few-column
+  // SGEMM handles well, and the product as row-major rows again. Given x^T
+  // row-major instead (x laid out as the transposed product an earlier
+  // LinearMap returns, which the elementwise ops after it keep), MKL took
+  // 2.5x longer for 3 rows.
+  const int64_t padded = PaddedRows(rows);
+  at::Tensor x_rows = input.reshape({rows, features});
+  x_rows = padded == rows
+               ? x_rows.contiguous()
+               : at::constant_pad_nd(x_rows, {0, 0, 0, padded - rows});
+  at::Tensor out =
+      at::matmul(weight, x_rows.t()).t().narrow(0, 0, rows).contiguous();
   if (bias.defined()) out = out + bias;
   std::vector<int64_t> shape = input.sizes().vec();
   shape.back() = weight.size(0);

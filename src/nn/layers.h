@@ -69,13 +69,13 @@ class Module {
 at::Tensor CastTo(const at::Tensor& x, const at::Tensor& like);
 
 // at::linear(x, weight, bias) in the weight's dtype (x is cast if needed).
-// On the CPU in float32 with more than one thread, inputs of at most
-// kFewRowsLinear rows (a text query's tokens) take the product as
-// weight * x^T instead: MKL runs x * W^T on one thread for so few rows, but
-// splits weight * x^T over the threads (benchmarks/README.md: PE-Core-L14's
-// text tower for "backpack" at 2 threads 0.31-0.38 -> 0.21-0.26 s; at one
-// thread the usual form is as fast or faster). Same values up to float
-// rounding.
+// On the CPU in float32, inputs of at most kFewRowsLinear rows (a text
+// query's tokens) take the product as weight * x^T of row-major rows,
+// zero-padded to a row count MKL's few-column kernel runs fast (layers.cc):
+// MKL runs x * W^T on one thread for so few rows and splits weight * x^T
+// over the threads (benchmarks/README.md: PE-Core-L14's text tower for
+// "backpack" at 2 threads 0.13 -> 0.07 s, at 1 thread 0.19-0.21 -> 0.13 s).
+// Same values up to float rounding.
 constexpr int64_t kFewRowsLinear = 64;
 at::Tensor LinearMap(const at::Tensor& x,
                      const at::Tensor& weight,

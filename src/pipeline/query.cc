@@ -234,13 +234,15 @@ QueryResult RunQuery(const QueryOptions& options) {
                               embeddings.keyframes[ranked[i].first]});
   }
 
-  const std::string text_json = QueryResultJson(result);
   if (result.json_path.has_parent_path()) {
     CreateWritableDirectory(result.json_path.parent_path());
   }
+  timer.Restart();
+  WriteContactSheet(result.contact_sheet_path, result.matches);
+  result.contact_sheet_s = timer.ElapsedSeconds();
+  const std::string text_json = QueryResultJson(result);
   WriteFileAtomically(result.json_path,
                       [&](std::ostream& out) { out << text_json; });
-  WriteContactSheet(result.contact_sheet_path, result.matches);
   if (!options.segmenter.model_path.empty()) Detect(options, &result);
   return result;
 }
@@ -260,7 +262,8 @@ std::string QueryResultJson(const QueryResult& result) {
                     {"timings",
                      {{"load_s", result.load_s},
                       {"text_s", result.text_s},
-                      {"rank_s", result.rank_s}}}};
+                      {"rank_s", result.rank_s},
+                      {"contact_sheet_s", result.contact_sheet_s}}}};
   return out.dump(2) + "\n";
 }
 

@@ -31,7 +31,8 @@ ImageU8 ReadGrayImage(const std::filesystem::path& path);
 ImageU8 ToGray(const ImageU8& image);
 
 // Writes `image` in the format given by the extension of `path`, atomically
-// (a temporary sibling, then a rename). Throws InputError on failure.
+// (a temporary sibling, then a rename); PNGs at zlib level 1 (speed over the
+// last few percent of size). Throws InputError on failure.
 void WriteImage(const std::filesystem::path& path, const ImageU8& image);
 
 // The image files directly inside `folder` (extensions png, jpg, jpeg, bmp,

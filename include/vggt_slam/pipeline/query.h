@@ -64,9 +64,10 @@ struct QueryResult {
   std::vector<QueryMatch> matches;  // the top_k, best first
   std::filesystem::path json_path;
   std::filesystem::path contact_sheet_path;
-  double load_s = 0.0;  // the text tower
-  double text_s = 0.0;  // tokenising and embedding the text
-  double rank_s = 0.0;  // similarities and sorting
+  double load_s = 0.0;           // the text tower
+  double text_s = 0.0;           // tokenising and embedding the text
+  double rank_s = 0.0;           // similarities and sorting
+  double contact_sheet_s = 0.0;  // reading the top-k images, writing the PNG
   // With a segmenter: what it found (an empty list is "not found").
   std::optional<DetectResult> detection;
   double segmenter_load_s = 0.0;
