@@ -3,16 +3,19 @@
 // one query on one keyframe, by stage (image encoder = ViT + neck; text
 // encoder; the rest of the detector = empty geometry prompt, fusion encoder,
 // decoder, scoring and mask head), as wall clock and process CPU time,
-// median of --repeats after one warm-up. The lifting and box fitting that
+// median of --repeats after one warm-up (none with --warmup 0, for slow
+// cases such as bf16 without native bf16). The lifting and box fitting that
 // `vggt-slam query` adds are timed by its e2e runs (docs/detection.md).
 // Not a test; run by hand (benchmarks/README.md):
 //
 //   sam3_benchmark [--config models/configs/sam3.json]
 //                  [--precision fp32|bf16] [--threads N] [--repeats 1]
+//                  [--warmup 1]
 #include <ATen/Parallel.h>
 #include <c10/core/InferenceMode.h>
 
 #include <cstdio>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +38,7 @@ int Main(int argc, char** argv) {
   std::string config_path = "models/configs/sam3.json";
   std::string precision = "fp32";
   int threads = 0, repeats = 1;
+  bool warm_up = true;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string flag = argv[i], value = argv[i + 1];
     if (flag == "--config") {
@@ -43,6 +47,8 @@ int Main(int argc, char** argv) {
       precision = value;
     } else if (flag == "--threads") {
       threads = ParsePositive(flag, value);
+    } else if (flag == "--warmup" && (value == "0" || value == "1")) {
+      warm_up = value == "1";
     } else if (flag == "--repeats") {
       repeats = ParsePositive(flag, value);
     } else {
@@ -74,11 +80,13 @@ int Main(int argc, char** argv) {
   const at::Tensor image = at::rand({1, 3, size, size}) * 2 - 1;
   const at::Tensor tokens =
       at::tensor(ids, at::kLong).reshape({1, config.text.context_length});
-  const Timing encode = Median(repeats, [&] { model.EncodeImage(image); });
-  const Sam3Backbone backbone = model.EncodeImage(image);
-  const Timing text = Median(repeats, [&] { model.text()(tokens); });
-  const Timing detect =
-      Median(repeats, [&] { model.Detect(backbone, tokens); });
+  std::optional<Sam3Backbone> backbone;
+  const Timing encode = Median(
+      repeats, [&] { backbone.emplace(model.EncodeImage(image)); }, warm_up);
+  const Timing text = Median(
+      repeats, [&] { model.text()(tokens); }, warm_up);
+  const Timing detect = Median(
+      repeats, [&] { model.Detect(*backbone, tokens); }, warm_up);
   std::printf(
       "%s, %s, %d threads, %dx%d input, %d queries, median of %d\n"
       "  image encoder (ViT + neck): %.3f s wall, %.3f s CPU\n"

@@ -37,10 +37,11 @@ Timing Once(F&& f) {
       CpuSeconds() - cpu_start};
 }
 
-// Median wall and CPU seconds of `repeats` calls of f (after one warm-up).
+// Median wall and CPU seconds of `repeats` calls of f (after one warm-up
+// call unless `warm_up` is false).
 template <typename F>
-Timing Median(int repeats, F&& f) {
-  f();
+Timing Median(int repeats, F&& f, bool warm_up = true) {
+  if (warm_up) f();
   std::vector<double> wall, cpu;
   for (int i = 0; i < repeats; ++i) {
     const Timing t = Once(f);

@@ -458,12 +458,14 @@ OrientedBox FitBox(const Points& points, BoxMethod method) {
                                    : FitMinVolumeBox(points);
 }
 
-double FractionInside(const OrientedBox& box, const Points& points) {
+double FractionInside(const OrientedBox& box,
+                      const Points& points,
+                      double slack) {
   if (points.empty()) return 0.0;
-  const double slack = 1e-9 * box.extents.maxCoeff();
+  const double tolerance = slack + 1e-9 * box.extents.maxCoeff();
   const auto inside =
       std::count_if(points.begin(), points.end(), [&](const auto& point) {
-        return box.Contains(point, slack);
+        return box.Contains(point, tolerance);
       });
   return static_cast<double>(inside) / static_cast<double>(points.size());
 }

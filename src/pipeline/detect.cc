@@ -24,6 +24,10 @@ using nlohmann::json;
 namespace {
 
 constexpr const char* kFormat = "vggt-slam-detections/1";
+// A point within this share of a box's largest extent of it counts as inside
+// when detections are merged: another view's points of a flat object (a
+// poster, a table top) scatter across the thin box of the first view's.
+constexpr double kMergeSlack = 0.01;
 // Instance colours (RGB) of the overlay, the PLY points and box edges.
 const std::array<std::array<uint8_t, 3>, 6> kPalette{{{230, 25, 75},
                                                       {60, 180, 75},
@@ -261,9 +265,13 @@ std::vector<DetectedObject> MergeDetections(std::vector<Detection>* detections,
                         return all[member].image_name == detection.image_name;
                       });
       if (seen_here) continue;
-      const double overlap =
-          std::max(FractionInside(objects[o].box, detection.points),
-                   FractionInside(detection.box, object_points[o]));
+      const double overlap = std::max(
+          FractionInside(objects[o].box,
+                         detection.points,
+                         kMergeSlack * objects[o].box.extents.maxCoeff()),
+          FractionInside(detection.box,
+                         object_points[o],
+                         kMergeSlack * detection.box.extents.maxCoeff()));
       if (overlap >= min_overlap && overlap > best_overlap) {
         best = static_cast<int>(o);
         best_overlap = overlap;

@@ -8,6 +8,8 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "vggt_slam/io/image.h"
@@ -351,6 +353,28 @@ TEST(MergeDetectionsTest, PartialViewsMergeAcrossKeyframesOnly) {
       CuboidDetection(
           "b.png", 0.9f, center + Eigen::Vector3d(0.3, 0, 0), extents, 1 << 1)};
   EXPECT_EQ(MergeDetections(&apart, BoxMethod::kMinVolume, 0.5).size(), 2u);
+}
+
+// Two views of a flat plate (0.5 m wide) whose depths disagree by 3 mm, as
+// submaps' depths do: neither view's points are in the other's thin box,
+// but they are within the merge's slack (1 % of 0.5 m), and the two are one
+// object; 5 cm apart they are two.
+TEST(MergeDetectionsTest, ViewsOfAFlatObjectMergeWithinTheSlack) {
+  const Eigen::Vector3d center(0.0, 0.0, 1.0), extents(0.5, 0.4, 0.0);
+  for (const double offset : {0.003, 0.05}) {
+    std::vector<Detection> views = {
+        CuboidDetection("a.png", 0.9f, center, extents, 1 << 4),
+        CuboidDetection("b.png",
+                        0.8f,
+                        center + Eigen::Vector3d(0, 0, offset),
+                        extents,
+                        1 << 4)};
+    EXPECT_EQ(FractionInside(views[0].box, views[1].points), 0.0);
+    EXPECT_EQ(FractionInside(views[1].box, views[0].points), 0.0);
+    const std::vector<DetectedObject> objects =
+        MergeDetections(&views, BoxMethod::kMinVolume, 0.5);
+    EXPECT_EQ(objects.size(), offset < 0.005 ? 1u : 2u) << offset;
+  }
 }
 
 TEST(MergeDetectionsTest, OverlapOutsideZeroToOneIsRefused) {

@@ -86,10 +86,11 @@ OrientedBox FitMinVolumeBox(const std::vector<Eigen::Vector3d>& points);
 OrientedBox FitBox(const std::vector<Eigen::Vector3d>& points,
                    BoxMethod method);
 
-// The share of `points` inside `box` (Contains with a slack of 1e-9 of its
-// largest extent, so that points on a fitted box's faces count); 0 for no
-// points.
+// The share of `points` inside `box` or within `slack` of it (Contains, with
+// 1e-9 of the box's largest extent added so that points on a fitted box's
+// faces count); 0 for no points.
 double FractionInside(const OrientedBox& box,
-                      const std::vector<Eigen::Vector3d>& points);
+                      const std::vector<Eigen::Vector3d>& points,
+                      double slack = 0.0);
 
 }  // namespace vggt_slam

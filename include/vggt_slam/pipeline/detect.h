@@ -117,9 +117,11 @@ struct DetectedObject {
 // told that image's instances apart); otherwise it starts an object. The
 // overlap is the larger of the share of the detection's points inside the
 // object's box and the share of the object's points inside the detection's
-// box, so that a partial view of an object still joins it. Each object's
-// box is refitted with `method` to the points of all its detections. Sets
-// each detection's `object`; objects come in the order they were started.
+// box (within 1 % of that box's largest extent, as thin boxes of flat
+// objects need), so that a partial view of an object still joins it. Each
+// object's box is refitted with `method` to the points of all its
+// detections. Sets each detection's `object`; objects come in the order they
+// were started.
 std::vector<DetectedObject> MergeDetections(std::vector<Detection>* detections,
                                             BoxMethod method,
                                             double min_overlap);
