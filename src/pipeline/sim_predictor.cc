@@ -104,9 +104,12 @@ SubmapPrediction SimSubmapPredictor::PredictSubmap(
   SubmapPrediction prediction =
       simulator_->MakeExternalSubmap(sequence_frames, keyframes, submap_index);
   prediction.is_loop_closure = is_loop_closure;
-  if (!is_loop_closure && options_.network_s > 0.0) {
-    std::this_thread::sleep_for(
-        std::chrono::duration<double>(options_.network_s));
+  // The pass takes network_s in all: the simulation is part of the stand-in,
+  // not extra time beside it (it costs ~0.35 s for 17 frames, which a GPU
+  // run would not spend).
+  const double left = options_.network_s - timer.ElapsedSeconds();
+  if (!is_loop_closure && left > 0.0) {
+    std::this_thread::sleep_for(std::chrono::duration<double>(left));
   }
   for (size_t f = 0; f < frames.size(); ++f) {
     prediction.frames[f].image_name = frames[f]->image_name;
