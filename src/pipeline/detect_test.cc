@@ -121,6 +121,19 @@ class AbsentSegmenter : public ObjectSegmenter {
   }
 };
 
+// "POINTS LINES\n" as Open3D reads a PLY: its vertices as a point cloud and
+// its edge element as a line set.
+std::string Open3dCounts(const fs::path& ply) {
+  const testing::CommandResult open3d = testing::RunCommand(
+      "/usr/bin/python3 -c \"import open3d as o3d, sys; "
+      "p = o3d.io.read_point_cloud(sys.argv[1]); "
+      "l = o3d.io.read_line_set(sys.argv[1]); "
+      "print(len(p.points), len(l.lines))\" " +
+      ply.string());
+  EXPECT_EQ(open3d.exit_code, 0) << open3d.err;
+  return open3d.out;
+}
+
 DetectOptions PlateOptions(const fs::path& reconstruction) {
   DetectOptions options;
   options.input_path = reconstruction;
@@ -207,14 +220,8 @@ TEST(RunDetectTest, PlateBoxIsTheAnalyticOneAndOutputsAreWritten) {
   }
   // Open3D reads the PLY as points (object + 8 corners) and as a line set
   // (the 12 edges).
-  const testing::CommandResult open3d = testing::RunCommand(
-      "/usr/bin/python3 -c \"import open3d as o3d, sys; "
-      "p = o3d.io.read_point_cloud(sys.argv[1]); "
-      "l = o3d.io.read_line_set(sys.argv[1]); "
-      "print(len(p.points), len(l.lines))\" " +
-      result.ply_path.string());
-  ASSERT_EQ(open3d.exit_code, 0) << open3d.err;
-  EXPECT_EQ(open3d.out, std::to_string(plate.points.size() + 8) + " 12\n");
+  EXPECT_EQ(Open3dCounts(result.ply_path),
+            std::to_string(plate.points.size() + 8) + " 12\n");
   const ImageU8 overlay = ReadImage(result.overlay_path);
   EXPECT_EQ(overlay.width, kWidth);
   EXPECT_EQ(overlay.height, kHeight);
@@ -273,14 +280,8 @@ TEST(RunDetectTest, TheSameObjectInTwoKeyframesIsMergedIntoOne) {
   EXPECT_EQ(written.at("objects")[0].at("image_names"),
             json({"plate.png", "plate_1.png"}));
   EXPECT_EQ(written.at("detections")[1].at("object"), 0);
-  const testing::CommandResult open3d = testing::RunCommand(
-      "/usr/bin/python3 -c \"import open3d as o3d, sys; "
-      "p = o3d.io.read_point_cloud(sys.argv[1]); "
-      "l = o3d.io.read_line_set(sys.argv[1]); "
-      "print(len(p.points), len(l.lines))\" " +
-      result.ply_path.string());
-  ASSERT_EQ(open3d.exit_code, 0) << open3d.err;
-  EXPECT_EQ(open3d.out, std::to_string(object.num_points + 8) + " 12\n");
+  EXPECT_EQ(Open3dCounts(result.ply_path),
+            std::to_string(object.num_points + 8) + " 12\n");
   EXPECT_EQ(ReadImage(result.overlay_path).height, 2 * kHeight);
 }
 
