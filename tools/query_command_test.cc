@@ -277,6 +277,11 @@ TEST_F(QueryCommandTest, DetectionsOfTheTopKeyframesAreMergedIntoObjects) {
     num_points += objects[o].at("num_points").get<int>();
   }
   EXPECT_EQ(std::count(owner.begin(), owner.end(), -1), 0);
+  int detection_points = 0;
+  for (const json& detection : detections) {
+    detection_points += detection.at("num_points").get<int>();
+  }
+  EXPECT_EQ(num_points, detection_points);
   const std::string ply = ReadTextFile(folder / "q_detections.ply");
   EXPECT_NE(ply.find("element vertex " +
                      std::to_string(num_points + 8 * objects.size()) + "\n"),

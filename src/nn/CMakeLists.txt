@@ -113,6 +113,7 @@ function(nn_torch_test name)
   vggt_slam_add_test(${name} ${ARGN} PCH nn_torch_test_pch)
 endfunction()
 nn_torch_test(nn_weights_test SOURCES weights_test.cc DEPS vggt_slam::nn torch LABELS unit)
+nn_torch_test(nn_layers_test SOURCES layers_test.cc DEPS vggt_slam::nn torch LABELS unit)
 vggt_slam_add_test(nn_renamed_tensors_test SOURCES renamed_tensors_test.cc
   DEPS vggt_slam::nn vggt_slam::tensorio LABELS unit)
 nn_torch_test(nn_torch_compat_test SOURCES torch_compat_test.cc DEPS vggt_slam::nn torch LABELS unit)

@@ -28,7 +28,8 @@ constexpr const char* kFormat = "vggt-slam-detections/1";
 // when detections are merged: another view's points of a flat object (a
 // poster, a table top) scatter across the thin box of the first view's.
 constexpr double kMergeSlack = 0.01;
-// Instance colours (RGB) of the overlay, the PLY points and box edges.
+// Object colours (RGB) of the overlay's masks and the PLY's box corners and
+// edges.
 const std::array<std::array<uint8_t, 3>, 6> kPalette{{{230, 25, 75},
                                                       {60, 180, 75},
                                                       {0, 130, 200},

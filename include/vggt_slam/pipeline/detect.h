@@ -144,11 +144,12 @@ struct DetectResult {
 };
 
 // Segments each keyframe, lifts, filters and fits the kept instances, merges
-// them into objects, and writes the three outputs atomically (the PLY and
-// the overlay show objects: a merged object's points from every keyframe
-// and its box, in one colour). No kept instance is a result (an
-// empty list), not an error. Throws InputError (one line) for bad options
-// or a reconstruction without keyframe depth.
+// them into objects, and writes the three outputs atomically. The PLY holds
+// each object's points (from every keyframe, in their image colours) and its
+// box in the object's colour; the overlay tints each mask in its object's
+// colour. No kept instance is a result (an empty list), not an error. Throws
+// InputError (one line) for bad options or a reconstruction without keyframe
+// depth.
 DetectResult RunDetect(const DetectOptions& options,
                        ObjectSegmenter& segmenter);
 
