@@ -84,6 +84,17 @@ step "VGGT-1B benchmark, bf16, 518x392 (ours)"
 build-gpu/nn/benchmarks/vggt_benchmark --device cuda --precisions bf16,bf16-heads \
   --frames 16,32,64 --height 392 --width 518
 
+# Issue 14's GPU goal: a SAM 3 query at the released size in <= 0.36 s.
+if [[ -x build-gpu/nn/benchmarks/sam3_benchmark ]]; then
+  for precision in bf16 fp32; do
+    step "SAM 3 released size, one query, $precision, CUDA (ours)"
+    timeout 240 build-gpu/nn/benchmarks/sam3_benchmark --config models/configs/sam3.json \
+      --device cuda --precision "$precision" --repeats 5
+  done
+else
+  step "SAM 3: not built (nn without PE-Core: no ICU or zlib headers)"
+fi
+
 if [[ -d $deps/vggt-official ]]; then
   step "VGGT-1B, official Python code, eager bf16 autocast, 518x392"
   PYTHONPATH="$deps/vggt-official" timeout 240 python3 - <<'PY'
