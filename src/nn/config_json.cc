@@ -3,6 +3,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "vggt_slam/util/options.h"
+
 namespace vggt_slam::nn {
 
 Json ParseConfigJson(const std::string& json_text, const std::string& label) {
@@ -69,4 +71,40 @@ Json VitConfigToJson(const VitConfig& c) {
               {"interpolate_offset", c.interpolate_offset}};
 }
 
+void ReadClipTextKeys(ObjectReader* reader, ClipTextConfig* c) {
+  reader->Read("context_length", &c->context_length);
+  reader->Read("vocab_size", &c->vocab_size);
+  reader->Read("width", &c->width);
+  reader->Read("layers", &c->layers);
+  reader->Read("heads", &c->heads);
+  reader->Read("mlp_ratio", &c->mlp_ratio);
+  reader->Read("layer_norm_eps", &c->layer_norm_eps);
+}
+
+Json ClipTextConfigToJson(const ClipTextConfig& c) {
+  return Json{{"context_length", c.context_length},
+              {"vocab_size", c.vocab_size},
+              {"width", c.width},
+              {"layers", c.layers},
+              {"heads", c.heads},
+              {"mlp_ratio", c.mlp_ratio},
+              {"layer_norm_eps", c.layer_norm_eps}};
+}
+
 }  // namespace vggt_slam::nn
+
+namespace vggt_slam {
+
+bool ClipTextConfig::Check(std::string* why) const {
+  VGGT_SLAM_CHECK_OPTION(context_length >= 2, context_length, ">= 2");
+  VGGT_SLAM_CHECK_OPTION(vocab_size > 0, vocab_size, "> 0");
+  VGGT_SLAM_CHECK_OPTION(width > 0, width, "> 0");
+  VGGT_SLAM_CHECK_OPTION(layers > 0, layers, "> 0");
+  VGGT_SLAM_CHECK_OPTION(
+      heads > 0 && width % heads == 0, heads, "> 0 and divide width");
+  VGGT_SLAM_CHECK_OPTION(mlp_ratio > 0, mlp_ratio, "> 0");
+  VGGT_SLAM_CHECK_OPTION(layer_norm_eps > 0, layer_norm_eps, "> 0");
+  return true;
+}
+
+}  // namespace vggt_slam

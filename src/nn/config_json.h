@@ -12,6 +12,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "vggt_slam/nn/clip_text_config.h"
 #include "vggt_slam/nn/vggt_config.h"
 #include "vggt_slam/util/error.h"
 
@@ -155,6 +156,11 @@ Json WeightsInfoToJson(const WeightsInfo& weights) {
               {"url", weights.url},
               {"sha256", weights.sha256}};
 }
+
+// The keys of a ClipTextConfig, read from / written into a "text" object
+// (RejectUnknown is left to the caller, which may read more keys).
+void ReadClipTextKeys(ObjectReader* reader, ClipTextConfig* config);
+Json ClipTextConfigToJson(const ClipTextConfig& config);
 
 // The DINOv2 ViT keys of VitConfig (an object at `path`).
 void ReadVitConfig(const Json& json,

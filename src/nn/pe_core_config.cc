@@ -41,15 +41,8 @@ bool PeVisionConfig::Check(std::string* why) const {
 }
 
 bool PeTextConfig::Check(std::string* why) const {
-  VGGT_SLAM_CHECK_OPTION(context_length >= 2, context_length, ">= 2");
-  VGGT_SLAM_CHECK_OPTION(vocab_size > 0, vocab_size, "> 0");
-  VGGT_SLAM_CHECK_OPTION(width > 0, width, "> 0");
-  VGGT_SLAM_CHECK_OPTION(layers > 0, layers, "> 0");
-  VGGT_SLAM_CHECK_OPTION(
-      heads > 0 && width % heads == 0, heads, "> 0 and divide width");
-  VGGT_SLAM_CHECK_OPTION(mlp_ratio > 0, mlp_ratio, "> 0");
+  if (!ClipTextConfig::Check(why)) return false;
   VGGT_SLAM_CHECK_OPTION(output_dim > 0, output_dim, "> 0");
-  VGGT_SLAM_CHECK_OPTION(layer_norm_eps > 0, layer_norm_eps, "> 0");
   return true;
 }
 
@@ -92,14 +85,8 @@ PeCoreConfig ParsePeCoreConfig(const std::string& json_text,
   if (const Json* j = r.Child("text")) {
     ObjectReader t(*j, "text", label);
     PeTextConfig& c = config.text;
-    t.Read("context_length", &c.context_length);
-    t.Read("vocab_size", &c.vocab_size);
-    t.Read("width", &c.width);
-    t.Read("layers", &c.layers);
-    t.Read("heads", &c.heads);
-    t.Read("mlp_ratio", &c.mlp_ratio);
+    nn::ReadClipTextKeys(&t, &c);
     t.Read("output_dim", &c.output_dim);
-    t.Read("layer_norm_eps", &c.layer_norm_eps);
     t.RejectUnknown();
   }
   r.ReadStrings("ignored_weight_prefixes", &config.ignored_weight_prefixes);
@@ -121,7 +108,8 @@ PeCoreConfig LoadPeCoreConfigOrDefault(const std::filesystem::path& path) {
 
 std::string PeCoreConfigToJson(const PeCoreConfig& c) {
   const PeVisionConfig& v = c.vision;
-  const PeTextConfig& t = c.text;
+  Json text = nn::ClipTextConfigToJson(c.text);
+  text["output_dim"] = c.text.output_dim;
   const Json json{{"format", kFormat},
                   {"name", c.name},
                   {"weights", nn::WeightsInfoToJson(c.weights)},
@@ -137,15 +125,7 @@ std::string PeCoreConfigToJson(const PeCoreConfig& c) {
                     {"attn_pooler_heads", v.attn_pooler_heads},
                     {"layer_norm_eps", v.layer_norm_eps},
                     {"rope_theta", v.rope_theta}}},
-                  {"text",
-                   {{"context_length", t.context_length},
-                    {"vocab_size", t.vocab_size},
-                    {"width", t.width},
-                    {"layers", t.layers},
-                    {"heads", t.heads},
-                    {"mlp_ratio", t.mlp_ratio},
-                    {"output_dim", t.output_dim},
-                    {"layer_norm_eps", t.layer_norm_eps}}},
+                  {"text", text},
                   {"ignored_weight_prefixes", c.ignored_weight_prefixes}};
   return json.dump(2) + "\n";
 }

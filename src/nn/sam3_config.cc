@@ -85,18 +85,6 @@ bool Sam3VisionConfig::Check(std::string* why) const {
   return true;
 }
 
-bool Sam3TextConfig::Check(std::string* why) const {
-  VGGT_SLAM_CHECK_OPTION(context_length >= 2, context_length, ">= 2");
-  VGGT_SLAM_CHECK_OPTION(vocab_size > 0, vocab_size, "> 0");
-  VGGT_SLAM_CHECK_OPTION(width > 0, width, "> 0");
-  VGGT_SLAM_CHECK_OPTION(layers > 0, layers, "> 0");
-  VGGT_SLAM_CHECK_OPTION(
-      heads > 0 && width % heads == 0, heads, "> 0 and divide width");
-  VGGT_SLAM_CHECK_OPTION(mlp_ratio > 0, mlp_ratio, "> 0");
-  VGGT_SLAM_CHECK_OPTION(layer_norm_eps > 0, layer_norm_eps, "> 0");
-  return true;
-}
-
 bool Sam3DetectorConfig::Check(std::string* why) const {
   // Sine position encodings split d_model into x and y halves of sin/cos
   // pairs; the pixel decoder's GroupNorm has 8 groups.
@@ -149,14 +137,7 @@ Sam3Config ParseSam3Config(const std::string& json_text,
   }
   if (const Json* j = r.Child("text")) {
     ObjectReader t(*j, "text", label);
-    Sam3TextConfig& c = config.text;
-    t.Read("context_length", &c.context_length);
-    t.Read("vocab_size", &c.vocab_size);
-    t.Read("width", &c.width);
-    t.Read("layers", &c.layers);
-    t.Read("heads", &c.heads);
-    t.Read("mlp_ratio", &c.mlp_ratio);
-    t.Read("layer_norm_eps", &c.layer_norm_eps);
+    nn::ReadClipTextKeys(&t, &config.text);
     t.RejectUnknown();
   }
   if (const Json* j = r.Child("detector")) {
@@ -191,7 +172,6 @@ Sam3Config LoadSam3ConfigOrDefault(const std::filesystem::path& path) {
 
 std::string Sam3ConfigToJson(const Sam3Config& c) {
   const Sam3VisionConfig& v = c.vision;
-  const Sam3TextConfig& t = c.text;
   const Sam3DetectorConfig& d = c.detector;
   const Json json{{"format", kFormat},
                   {"name", c.name},
@@ -208,14 +188,7 @@ std::string Sam3ConfigToJson(const Sam3Config& c) {
                     {"global_blocks", v.global_blocks},
                     {"layer_norm_eps", v.layer_norm_eps},
                     {"rope_theta", v.rope_theta}}},
-                  {"text",
-                   {{"context_length", t.context_length},
-                    {"vocab_size", t.vocab_size},
-                    {"width", t.width},
-                    {"layers", t.layers},
-                    {"heads", t.heads},
-                    {"mlp_ratio", t.mlp_ratio},
-                    {"layer_norm_eps", t.layer_norm_eps}}},
+                  {"text", nn::ClipTextConfigToJson(c.text)},
                   {"detector",
                    {{"d_model", d.d_model},
                     {"heads", d.heads},

@@ -20,6 +20,8 @@
 #include <string>
 #include <vector>
 
+#include "vggt_slam/nn/clip_text_config.h"
+
 namespace vggt_slam {
 
 // The image tower (the reference's VisionTransformer with pool_type "attn",
@@ -44,15 +46,8 @@ struct PeVisionConfig {
 
 // The text tower (the reference's TextTransformer: causal mask, pooled at the
 // end-of-text token, projection without bias).
-struct PeTextConfig {
-  int context_length = 32;       // tokens per text, start/end included
-  int vocab_size = 49408;        // the CLIP BPE vocabulary
-  int width = 1024;              // token width
-  int layers = 24;               // transformer blocks
-  int heads = 16;                // attention heads (width % heads == 0)
-  double mlp_ratio = 4.0;        // MLP hidden width = int(width * ratio)
-  int output_dim = 1024;         // projected embedding width
-  double layer_norm_eps = 1e-5;  // eps of every LayerNorm
+struct PeTextConfig : ClipTextConfig {
+  int output_dim = 1024;  // projected embedding width
 
   bool Check(std::string* why) const;
 };

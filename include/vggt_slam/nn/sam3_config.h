@@ -25,6 +25,8 @@
 #include <string>
 #include <vector>
 
+#include "vggt_slam/nn/clip_text_config.h"
+
 namespace vggt_slam {
 
 // The ViTDet trunk (vitdet.py ViT as the builder configures it: absolute
@@ -52,17 +54,7 @@ struct Sam3VisionConfig {
 
 // VETextEncoder: a causal CLIP text transformer whose every token (not a
 // pooled one) is resized to the detector width.
-struct Sam3TextConfig {
-  int context_length = 32;       // tokens per text, start/end included
-  int vocab_size = 49408;        // the CLIP BPE vocabulary
-  int width = 1024;              // token width
-  int layers = 24;               // transformer blocks
-  int heads = 16;                // attention heads (width % heads == 0)
-  double mlp_ratio = 4.0;        // MLP hidden width = int(width * ratio)
-  double layer_norm_eps = 1e-5;  // eps of every LayerNorm
-
-  bool Check(std::string* why) const;
-};
+using Sam3TextConfig = ClipTextConfig;
 
 // Everything after the backbones, at one width.
 struct Sam3DetectorConfig {
