@@ -233,12 +233,17 @@ bool DetectOptions::Check(std::string* why) const {
       !Trim(text).empty(), "--text", "'" + text + "'", "a non-empty text");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       !keyframes.empty(), "keyframes", "none", "at least one keyframe");
+  if (!CheckMergeOverlap(merge_overlap, why)) return false;
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(instances);
+  VGGT_SLAM_CHECK_NESTED_OPTIONS(outliers);
+  return true;
+}
+
+bool CheckMergeOverlap(double merge_overlap, std::string* why) {
   VGGT_SLAM_CHECK_OPTION_NAMED(merge_overlap > 0.0 && merge_overlap <= 1.0,
                                "--merge_overlap",
                                merge_overlap,
                                "in (0, 1]");
-  VGGT_SLAM_CHECK_NESTED_OPTIONS(instances);
-  VGGT_SLAM_CHECK_NESTED_OPTIONS(outliers);
   return true;
 }
 

@@ -145,11 +145,8 @@ bool QueryOptions::Check(std::string* why) const {
       num_threads >= 0, "--num_threads", num_threads, ">= 0");
   VGGT_SLAM_CHECK_OPTION_NAMED(
       detect_top_k >= 1, "--detect_top_k", detect_top_k, ">= 1");
-  // Also checked by RunDetect, but here before any model is loaded.
-  VGGT_SLAM_CHECK_OPTION_NAMED(merge_overlap > 0.0 && merge_overlap <= 1.0,
-                               "--merge_overlap",
-                               merge_overlap,
-                               "in (0, 1]");
+  // Checked again by RunDetect; here before any model is loaded.
+  if (!CheckMergeOverlap(merge_overlap, why)) return false;
   VGGT_SLAM_CHECK_OPTION_NAMED(
       segmenter.model_config.empty() || !segmenter.model_path.empty(),
       "--segmenter_model_config",

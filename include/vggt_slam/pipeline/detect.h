@@ -110,6 +110,10 @@ struct DetectedObject {
   int num_points = 0;
 };
 
+// DetectOptions::merge_overlap's rule (in (0, 1]), for the options structs
+// that carry it: false with the reason in *why otherwise.
+bool CheckMergeOverlap(double merge_overlap, std::string* why);
+
 // Merges detections of the same object made in different keyframes, greedily
 // and best first (score x presence, then input order). A detection joins the
 // object it overlaps most when the overlap is at least `min_overlap` and the
