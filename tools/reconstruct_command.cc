@@ -176,9 +176,8 @@ int RunReconstruct(int argc, char** argv) {
                   options.reading_threads,
                   "Frames decoded and tracked at once by the keyframe "
                   "selection, ahead of its decisions (0: one per CPU core, at "
-                  "most 8; the result is the same; OpenCV already spreads "
-                  "one frame over the cores, so more pays off only on "
-                  "machines with idle cores)")
+                  "most 8; the result is the same; each frame is tracked on "
+                  "one thread)")
       ->check(CLI::Range(0, 256));
   AddNamedOption(*app,
                  "--stage",

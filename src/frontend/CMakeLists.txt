@@ -9,10 +9,11 @@ vggt_slam_add_library(frontend_types
   PUBLIC_DEPS vggt_slam::geometry vggt_slam::util Eigen3::Eigen)
 
 vggt_slam_add_library(frontend
-  SOURCES keyframes.cc retrieval.cc
+  SOURCES keyframes.cc lucas_kanade.cc retrieval.cc
   PUBLIC_DEPS vggt_slam::frontend_types vggt_slam::geometry vggt_slam::util Eigen3::Eigen opencv_core
   PRIVATE_DEPS opencv_imgproc opencv_video flann::flann_cpp)
 
 vggt_slam_add_test(frontend_submap_test SOURCES submap_test.cc DEPS vggt_slam::frontend_types LABELS unit)
 vggt_slam_add_test(frontend_keyframes_test SOURCES keyframes_test.cc DEPS vggt_slam::frontend vggt_slam::io opencv_imgproc LABELS unit)
 vggt_slam_add_test(frontend_retrieval_test SOURCES retrieval_test.cc DEPS vggt_slam::frontend LABELS unit)
+vggt_slam_add_test(frontend_lucas_kanade_test SOURCES lucas_kanade_test.cc DEPS vggt_slam::frontend vggt_slam::io opencv_imgproc opencv_video LABELS unit)

@@ -1,9 +1,9 @@
 #include "vggt_slam/frontend/keyframes.h"
 
 #include <opencv2/imgproc.hpp>
-#include <opencv2/video/tracking.hpp>
 #include <sstream>
 
+#include "lucas_kanade.h"
 #include "vggt_slam/util/error.h"
 #include "vggt_slam/util/options.h"
 
@@ -17,7 +17,7 @@ bool KeyframeSelectorOptions::Check(std::string* why) const {
   VGGT_SLAM_CHECK_OPTION(
       corner_min_distance_px >= 0.0, corner_min_distance_px, ">= 0");
   VGGT_SLAM_CHECK_OPTION(corner_block_size >= 3, corner_block_size, ">= 3");
-  VGGT_SLAM_CHECK_OPTION(lk_window_px >= 3, lk_window_px, ">= 3");
+  VGGT_SLAM_CHECK_OPTION(lk_window_px >= 8, lk_window_px, ">= 8");
   VGGT_SLAM_CHECK_OPTION(lk_max_level >= 0, lk_max_level, ">= 0");
   VGGT_SLAM_CHECK_OPTION(lk_max_iterations >= 1, lk_max_iterations, ">= 1");
   VGGT_SLAM_CHECK_OPTION(lk_epsilon > 0.0, lk_epsilon, "> 0");
@@ -32,10 +32,6 @@ KeyframeSelector::KeyframeSelector(const KeyframeSelectorOptions& options)
   if (!options_.Check(&why)) {
     VGGT_SLAM_THROW_INPUT("keyframe selection options: " << why);
   }
-}
-
-cv::Size KeyframeSelector::LkWindow() const {
-  return cv::Size(options_.lk_window_px, options_.lk_window_px);
 }
 
 void KeyframeSelector::CheckFrame(const KeyframeReference* reference,
@@ -72,32 +68,16 @@ KeyframeDecision KeyframeSelector::Evaluate(const KeyframeReference* reference,
     decision.reason = "first frame";
     return decision;
   }
-  if (!reference->corners.empty()) {
-    // The frame's pyramid may view `gray` (used only in this call).
-    std::vector<cv::Mat> frame_pyramid;
+  const LucasKanadeTemplate& tracker = *reference->tracker;
+  if (!tracker.corners().empty()) {
     std::vector<cv::Point2f> tracked;
-    std::vector<uchar> status;
-    cv::buildOpticalFlowPyramid(
-        gray, frame_pyramid, LkWindow(), options_.lk_max_level, false);
-    cv::calcOpticalFlowPyrLK(
-        reference->pyramid,
-        frame_pyramid,
-        reference->corners,
-        tracked,
-        status,
-        // The tracking error is not used; asking for none skips a pass over
-        // every window at level 0 (statuses and tracks are the same).
-        cv::noArray(),
-        LkWindow(),
-        options_.lk_max_level,
-        cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS,
-                         options_.lk_max_iterations,
-                         options_.lk_epsilon));
+    std::vector<uint8_t> status;
+    tracker.Track(gray, &tracked, &status);
     double disparity_sum = 0.0;
     for (size_t i = 0; i < status.size(); ++i) {
       if (status[i] == 0) continue;
       ++decision.num_tracked;
-      disparity_sum += cv::norm(tracked[i] - reference->corners[i]);
+      disparity_sum += cv::norm(tracked[i] - tracker.corners()[i]);
     }
     if (decision.num_tracked > 0) {
       decision.mean_disparity_px = disparity_sum / decision.num_tracked;
@@ -120,25 +100,21 @@ void KeyframeSelector::Commit(const cv::Mat& gray,
   if (!decision.is_keyframe) return;
   auto reference = std::make_shared<KeyframeReference>();
   reference->size = gray.size();
+  std::vector<cv::Point2f> corners;
   cv::goodFeaturesToTrack(gray,
-                          reference->corners,
+                          corners,
                           options_.max_corners,
                           options_.corner_quality,
                           options_.corner_min_distance_px,
                           cv::noArray(),
                           options_.corner_block_size);
-  // Every later frame tracks from this keyframe: building its pyramid and
-  // Scharr derivatives once gives calcOpticalFlowPyrLK what it would
-  // otherwise rebuild from the image on every call (the same values: its
-  // own internal pyramid uses these borders). Copied, not a view of `gray`.
-  cv::buildOpticalFlowPyramid(gray,
-                              reference->pyramid,
-                              LkWindow(),
-                              options_.lk_max_level,
-                              /*withDerivatives=*/true,
-                              cv::BORDER_REFLECT_101,
-                              cv::BORDER_CONSTANT,
-                              /*tryReuseInputImage=*/false);
+  LucasKanadeOptions lk;
+  lk.window_px = options_.lk_window_px;
+  lk.max_level = options_.lk_max_level;
+  lk.max_iterations = options_.lk_max_iterations;
+  lk.epsilon = options_.lk_epsilon;
+  reference->tracker =
+      std::make_shared<const LucasKanadeTemplate>(gray, corners, lk);
   reference_ = std::move(reference);
   ++num_keyframes_;
 }

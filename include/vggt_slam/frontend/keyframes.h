@@ -25,7 +25,7 @@ struct KeyframeSelectorOptions {
   double corner_min_distance_px = 8.0;
   // Neighbourhood of the corner measure, pixels.
   int corner_block_size = 7;
-  // Lucas-Kanade search window (square), pixels.
+  // Lucas-Kanade search window (square), pixels; at least 8.
   int lk_window_px = 21;
   // OpenCV maxLevel of the LK pyramid (as the authors' code passes it).
   int lk_max_level = 3;
@@ -51,13 +51,15 @@ struct KeyframeDecision {
   std::string reason;
 };
 
-// What later frames are tracked against: a keyframe's corners and its LK
-// pyramid with derivatives, built once per keyframe. Never changed once
-// made, so that several frames can be tracked against it at once.
+class LucasKanadeTemplate;  // frontend's tracker (src/frontend/lucas_kanade.h)
+
+// What later frames are tracked against: a keyframe's corners with their
+// windows, gradients and structure tensors on every pyramid level, computed
+// once per keyframe. Never changed once made, so that several frames can be
+// tracked against it at once.
 struct KeyframeReference {
   cv::Size size;
-  std::vector<cv::Point2f> corners;
-  std::vector<cv::Mat> pyramid;
+  std::shared_ptr<const LucasKanadeTemplate> tracker;
 };
 
 // Incremental selector: feed every frame of a sequence in order, either
@@ -96,7 +98,6 @@ class KeyframeSelector {
   void CheckFrame(const KeyframeReference* reference,
                   const cv::Mat& gray,
                   int frame) const;
-  cv::Size LkWindow() const;
 
   KeyframeSelectorOptions options_;
   std::shared_ptr<const KeyframeReference> reference_;

@@ -92,9 +92,9 @@ struct ReconstructOptions {
   int prefetch_submaps = 2;
   // Frames decoded and tracked at once by the keyframe selection
   // (--reading_threads), ahead of its decisions; 0: one per CPU core, at
-  // most 8. The results do not depend on it. 1 by default: OpenCV already
-  // spreads one frame's tracking over the cores (docs/pipeline.md).
-  int reading_threads = 1;
+  // most 8. The results do not depend on it. Each frame is tracked on one
+  // thread, so this is how tracking uses several cores (docs/pipeline.md).
+  int reading_threads = 0;
   bool resume = false;
   // Which predictor runs the submaps.
   PredictorKind predictor = PredictorKind::kVggt;
