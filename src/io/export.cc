@@ -6,6 +6,7 @@
 #include <cmath>
 #include <deque>
 #include <fstream>
+#include <future>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -869,8 +870,16 @@ StreamedTracks StreamKeyframes(
     // The next seed needs no keyframe before its own window.
     window.DropBefore(seed + 1 - window_keyframes);
   };
+  // The next keyframe's maps are read (in reconstruct: the cache file, the
+  // image's decoding and resizing) on another thread while this one is
+  // processed; the calls stay one at a time and in order.
+  std::future<ExportMaps> next;
+  if (num_frames > 0) next = std::async(std::launch::async, input.load_maps, 0);
   for (int k = 0; k < num_frames; ++k) {
-    ExportMaps maps = input.load_maps(k);
+    ExportMaps maps = next.get();
+    if (k + 1 < num_frames) {
+      next = std::async(std::launch::async, input.load_maps, k + 1);
+    }
     FrameGeometry& frame = geometry[k];
     frame.mapping =
         ValidatedGridMapping(input, options, k, maps, geometry.front());

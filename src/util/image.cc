@@ -85,10 +85,31 @@ std::vector<Taps> ComputeTaps(int in_size, int out_size, const Filter& filter) {
   return result;
 }
 
-uint8_t ClampFixedPoint(int64_t sum) {
+// Sums start at one half (rounding) and stay within int32, as Pillow's do:
+// its 2 bits of headroom cover the filters' negative lobes.
+constexpr int32_t kHalf = 1 << (kPrecisionBits - 1);
+
+uint8_t ClampFixedPoint(int32_t sum) {
   // An arithmetic shift, i.e. floor division, like Pillow's clip8.
-  const int64_t value = sum >> kPrecisionBits;
-  return static_cast<uint8_t>(std::clamp<int64_t>(value, 0, 255));
+  return static_cast<uint8_t>(std::clamp(sum >> kPrecisionBits, 0, 255));
+}
+
+// One output row of the horizontal pass, for kChannels interleaved channels
+// (a constant, so that the per-channel sums stay in registers).
+template <int kChannels>
+void ResampleRow(const uint8_t* row,
+                 const std::vector<Taps>& taps,
+                 uint8_t* dst) {
+  for (const Taps& t : taps) {
+    const uint8_t* src = row + static_cast<size_t>(t.first) * kChannels;
+    int32_t sums[kChannels];
+    std::fill(sums, sums + kChannels, kHalf);
+    for (const int32_t weight : t.weights) {
+      for (int c = 0; c < kChannels; ++c) sums[c] += src[c] * weight;
+      src += kChannels;
+    }
+    for (int c = 0; c < kChannels; ++c) *dst++ = ClampFixedPoint(sums[c]);
+  }
 }
 
 // Resamples rows [row_begin, row_end) of `in` horizontally to `width`.
@@ -98,44 +119,59 @@ ImageU8 ResampleHorizontal(const ImageU8& in,
                            int row_end) {
   const int width = static_cast<int>(taps.size());
   ImageU8 out(width, row_end - row_begin, in.channels);
-  const int channels = in.channels;
+  const size_t in_stride = static_cast<size_t>(in.width) * in.channels;
+  const size_t out_stride = static_cast<size_t>(width) * in.channels;
   for (int y = row_begin; y < row_end; ++y) {
-    const uint8_t* row =
-        in.pixels.data() + static_cast<size_t>(y) * in.width * channels;
-    for (int x = 0; x < width; ++x) {
-      const Taps& t = taps[x];
-      for (int c = 0; c < channels; ++c) {
-        int64_t sum = 1 << (kPrecisionBits - 1);
-        for (size_t k = 0; k < t.weights.size(); ++k) {
-          sum += static_cast<int64_t>(row[(t.first + k) * channels + c]) *
-                 t.weights[k];
+    const uint8_t* row = in.pixels.data() + y * in_stride;
+    uint8_t* dst = out.pixels.data() + (y - row_begin) * out_stride;
+    switch (in.channels) {
+      case 1:
+        ResampleRow<1>(row, taps, dst);
+        break;
+      case 3:
+        ResampleRow<3>(row, taps, dst);
+        break;
+      case 4:
+        ResampleRow<4>(row, taps, dst);
+        break;
+      default:
+        // Other channel counts: one channel at a time.
+        for (int x = 0; x < width; ++x) {
+          const Taps& t = taps[x];
+          for (int c = 0; c < in.channels; ++c) {
+            int32_t sum = kHalf;
+            for (size_t k = 0; k < t.weights.size(); ++k) {
+              sum += row[(t.first + k) * in.channels + c] * t.weights[k];
+            }
+            *dst++ = ClampFixedPoint(sum);
+          }
         }
-        out.at(x, y - row_begin, c) = ClampFixedPoint(sum);
-      }
     }
   }
   return out;
 }
 
 // Resamples `in` vertically to `height`; `taps` index rows of `in` after
-// subtracting `row_offset`.
+// subtracting `row_offset`. Row by row, so that the sums vectorise.
 ImageU8 ResampleVertical(const ImageU8& in,
                          const std::vector<Taps>& taps,
                          int row_offset) {
   const int height = static_cast<int>(taps.size());
   ImageU8 out(in.width, height, in.channels);
   const size_t stride = static_cast<size_t>(in.width) * in.channels;
+  std::vector<int32_t> sums(stride);
   for (int y = 0; y < height; ++y) {
     const Taps& t = taps[y];
-    const uint8_t* base =
-        in.pixels.data() + static_cast<size_t>(t.first - row_offset) * stride;
-    for (size_t i = 0; i < stride; ++i) {
-      int64_t sum = 1 << (kPrecisionBits - 1);
-      for (size_t k = 0; k < t.weights.size(); ++k) {
-        sum += static_cast<int64_t>(base[k * stride + i]) * t.weights[k];
-      }
-      out.pixels[static_cast<size_t>(y) * stride + i] = ClampFixedPoint(sum);
+    std::fill(sums.begin(), sums.end(), kHalf);
+    for (size_t k = 0; k < t.weights.size(); ++k) {
+      const uint8_t* src =
+          in.pixels.data() +
+          (static_cast<size_t>(t.first - row_offset) + k) * stride;
+      const int32_t weight = t.weights[k];
+      for (size_t i = 0; i < stride; ++i) sums[i] += src[i] * weight;
     }
+    uint8_t* dst = out.pixels.data() + static_cast<size_t>(y) * stride;
+    for (size_t i = 0; i < stride; ++i) dst[i] = ClampFixedPoint(sums[i]);
   }
   return out;
 }

@@ -74,9 +74,10 @@ struct ExportMaps {
 struct ExportInput {
   std::vector<ExportCamera> cameras;
   // The maps of keyframe `index` (into `cameras`). The export calls it once
-  // per keyframe, in increasing order, and holds the maps of at most
-  // 2 * track_window_keyframes + 1 keyframes at a time. What it throws
-  // propagates (and leaves no output behind).
+  // per keyframe, in increasing order, one call at a time but on a thread
+  // of its own (reading the next keyframe while one is processed), and
+  // holds the maps of at most 2 * track_window_keyframes + 2 keyframes at a
+  // time. What it throws propagates (and leaves no output behind).
   std::function<ExportMaps(size_t index)> load_maps;
 };
 
