@@ -16,9 +16,12 @@
 # (--prefetch_submaps 2 --reading_threads 1), and with the reading side
 # also decoding and tracking several frames at once (--prefetch_submaps 2,
 # --reading_threads READING, default 0: one per core): wall time per
-# submap against the stand-in, and per input frame and per submap the time
-# of read, keyframe, queue wait, network, retrieval, verification, back end,
-# cache and export, to show what the overlap hides.
+# submap against the stand-in; the queue wait for the first submap (which
+# no overlap can hide) and for the later ones; the wall time per submap
+# without the first wait and the export (which follows the last submap);
+# and per input frame and per submap the time of read, keyframe, queue
+# wait, network, retrieval, verification, back end, cache and export, to
+# show what the overlap hides.
 # Prints markdown tables and writes them to $OUT/table.md.
 #
 #   benchmarks/pipeline_benchmark.sh
@@ -103,6 +106,18 @@ wall = {p: run["timings"]["total_s"]["total"] for p, run in standins.items()}
 print("| submaps | %s |" % " | ".join("%d" % submaps[p] for p in runs))
 print("| wall s per submap | %s |" % " | ".join("%.3f" % (wall[p] / submaps[p]) for p in runs))
 print("| ratio to the stand-in | %s |" % " | ".join("%.3f" % (wall[p] / submaps[p] / standin) for p in runs))
+# What no overlap can hide: the wait for the first submap's keyframes and
+# the export after the last; what is left is the pipeline's own cost per
+# submap, with the later submaps' waits measured in it.
+first = {p: run["timings"]["total_s"]["input_wait_first"] for p, run in standins.items()}
+later = {p: run["timings"]["total_s"]["input_wait"] - first[p] for p, run in standins.items()}
+export = {p: run["timings"]["total_s"]["export"] for p, run in standins.items()}
+print("| first submap's queue wait, s | %s |" % " | ".join("%.3f" % first[p] for p in runs))
+print("| later submaps' queue wait, ms/submap | %s |" % " | ".join(
+    "%.1f" % (1000 * later[p] / max(submaps[p] - 1, 1)) for p in runs))
+steady = {p: (wall[p] - first[p] - export[p]) / submaps[p] for p in runs}
+print("| wall s per submap without the first wait and the export | %s |" % " | ".join(
+    "%.3f (%.3fx)" % (steady[p], steady[p] / standin) for p in runs))
 # Read and keyframe are summed over the reading threads.
 for stage, label in [("image_reading", "read"), ("keyframe_selection", "keyframe"), ("input_wait", "queue wait"),
                      ("network", "network"), ("retrieval", "retrieval"), ("verification", "verification"),

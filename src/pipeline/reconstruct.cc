@@ -360,10 +360,11 @@ void Pipeline::ReadAhead(
     queue.Close();
   });
   try {
-    while (true) {
+    for (bool first = true;; first = false) {
       const Timer wait;
       std::optional<AssembledSubmap> submap = queue.Pop();
       result_.timings.input_wait_s += wait.ElapsedSeconds();
+      if (first) result_.timings.first_input_wait_s = wait.ElapsedSeconds();
       if (!submap) break;
       compute(std::move(*submap));
     }

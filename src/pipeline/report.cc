@@ -48,6 +48,7 @@ json TimingsJson(const StageTimings& timings, int num_keyframes) {
       {"cache", timings.cache_s},
       {"export", timings.export_s},
       {"input_wait", timings.input_wait_s},
+      {"input_wait_first", timings.first_input_wait_s},
       {"total", timings.total_s}};
   json total = json::object();
   json per_keyframe = json::object();

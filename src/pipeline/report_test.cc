@@ -111,6 +111,7 @@ ReconstructResult HandResult() {
   t.image_reading_s = 1.0;
   t.keyframe_selection_s = 2.0;
   t.input_wait_s = 0.25;
+  t.first_input_wait_s = 0.125;
   t.preprocessing_s = 0.5;
   t.network_s = 30.0;
   t.retrieval_s = 0.25;
@@ -343,10 +344,12 @@ TEST(Report, TimingsPerKeyframeAreTotalsOverKeyframes) {
   EXPECT_EQ(total.at("network"), 30.0);
   EXPECT_EQ(total.at("semantic"), 2.0);
   // The ten stages, the network side's wait for the reading side (which
-  // overlaps the reading stages) and the total.
+  // overlaps the reading stages), the part of it before the first submap
+  // and the total.
   EXPECT_EQ(total.at("input_wait"), 0.25);
-  EXPECT_EQ(total.size(), 12u);
-  EXPECT_EQ(per_keyframe.size(), 12u);
+  EXPECT_EQ(total.at("input_wait_first"), 0.125);
+  EXPECT_EQ(total.size(), 13u);
+  EXPECT_EQ(per_keyframe.size(), 13u);
 }
 
 // The keyframe embeddings' section: null when off, else the model and count.

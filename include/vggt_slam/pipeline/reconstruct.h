@@ -133,6 +133,9 @@ struct StageTimings {
   // The network side waiting for the reading side (--prefetch_submaps > 0;
   // the reading side's own time is in image_reading and keyframe_selection).
   double input_wait_s = 0.0;
+  // Of it, the wait for the first submap, which nothing can hide: the
+  // network cannot start before its keyframes are chosen.
+  double first_input_wait_s = 0.0;
   double total_s = 0.0;
 };
 
