@@ -147,6 +147,14 @@ void MismatchSumsPortable(const uint8_t* frame,
 #ifdef VGGT_SLAM_LK_AVX2
 #define VGGT_SLAM_AVX2 __attribute__((target("avx2")))
 
+VGGT_SLAM_AVX2 inline __m256i Load256(const int16_t* p) {
+  return _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p));
+}
+
+VGGT_SLAM_AVX2 inline __m128i Load128(const int16_t* p) {
+  return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+}
+
 // (p[k], p[k + 1]) for k = 0..7, as 16 int16.
 VGGT_SLAM_AVX2 inline __m256i PixelPairs(const uint8_t* p) {
   const __m128i left = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
@@ -156,9 +164,8 @@ VGGT_SLAM_AVX2 inline __m256i PixelPairs(const uint8_t* p) {
 }
 
 VGGT_SLAM_AVX2 inline __m256i PixelPairs(const int16_t* p) {
-  const __m128i left = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
-  const __m128i right =
-      _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 1));
+  const __m128i left = Load128(p);
+  const __m128i right = Load128(p + 1);
   return _mm256_set_m128i(_mm_unpackhi_epi16(left, right),
                           _mm_unpacklo_epi16(left, right));
 }
@@ -201,6 +208,19 @@ VGGT_SLAM_AVX2 inline __m256i Widen(__m256i v) {
   return _mm256_add_epi64(
       _mm256_cvtepi32_epi64(_mm256_castsi256_si128(v)),
       _mm256_cvtepi32_epi64(_mm256_extracti128_si256(v, 1)));
+}
+
+// lanes += the pairwise sums of diff * gradient (exact: madd of int16).
+VGGT_SLAM_AVX2 inline void AddProducts(__m256i diff,
+                                       const int16_t* gradient,
+                                       __m256i* lanes) {
+  *lanes = _mm256_add_epi32(*lanes, _mm256_madd_epi16(diff, Load256(gradient)));
+}
+
+VGGT_SLAM_AVX2 inline void AddProducts(__m128i diff,
+                                       const int16_t* gradient,
+                                       __m128i* lanes) {
+  *lanes = _mm_add_epi32(*lanes, _mm_madd_epi16(diff, Load128(gradient)));
 }
 
 // Adds the int32 lanes of a pair of chunks and of an odd chunk to the int64
@@ -306,40 +326,19 @@ VGGT_SLAM_AVX2 void MismatchSumsAvx2(const uint8_t* frame,
                      top[c + 1], bottom1, top_weights, bottom_weights));
       top[c] = bottom0;
       top[c + 1] = bottom1;
-      const __m256i diff = _mm256_sub_epi16(
-          sampled,
-          _mm256_loadu_si256(
-              reinterpret_cast<const __m256i*>(values + c * kChunk)));
-      lanes1 = _mm256_add_epi32(
-          lanes1,
-          _mm256_madd_epi16(diff,
-                            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(
-                                gx + c * kChunk))));
-      lanes2 = _mm256_add_epi32(
-          lanes2,
-          _mm256_madd_epi16(diff,
-                            _mm256_loadu_si256(reinterpret_cast<const __m256i*>(
-                                gy + c * kChunk))));
+      const __m256i diff =
+          _mm256_sub_epi16(sampled, Load256(values + c * kChunk));
+      AddProducts(diff, gx + c * kChunk, &lanes1);
+      AddProducts(diff, gy + c * kChunk, &lanes2);
     }
     if (c < num_chunks) {
       const __m256i bottom = PixelPairs(next + starts[c]);
       const __m128i sampled = Narrow(InterpolateChunk<kValueShift>(
           top[c], bottom, top_weights, bottom_weights));
       top[c] = bottom;
-      const __m128i diff = _mm_sub_epi16(
-          sampled,
-          _mm_loadu_si128(
-              reinterpret_cast<const __m128i*>(values + c * kChunk)));
-      odd1 = _mm_add_epi32(
-          odd1,
-          _mm_madd_epi16(diff,
-                         _mm_loadu_si128(reinterpret_cast<const __m128i*>(
-                             gx + c * kChunk))));
-      odd2 = _mm_add_epi32(
-          odd2,
-          _mm_madd_epi16(diff,
-                         _mm_loadu_si128(reinterpret_cast<const __m128i*>(
-                             gy + c * kChunk))));
+      const __m128i diff = _mm_sub_epi16(sampled, Load128(values + c * kChunk));
+      AddProducts(diff, gx + c * kChunk, &odd1);
+      AddProducts(diff, gy + c * kChunk, &odd2);
     }
     // A lane gains at most 2 * 8160 * 4080 per row: 16 rows fit in int32.
     if (y % 16 == 15) {
