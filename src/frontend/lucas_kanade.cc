@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cfloat>
 #include <cmath>
+#include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -25,6 +26,11 @@ constexpr int kGradientShift = kWeightBits;
 constexpr float kSumScale = 1.f / (1 << 20);
 constexpr int kChunk = 8;
 constexpr int kPlanes = 3;  // value, d/dx, d/dy
+// The AVX2 kernels keep a row's chunks in registers: windows up to 128 px.
+constexpr int kMaxFastChunks = 16;
+// The most one int32 lane gains from one madd of (frame - keyframe) values
+// (|.| <= 255 * 32) and gradients (|.| <= 16 * 255, Scharr's sum of weights).
+constexpr int64_t kMaxPairProduct = 2 * (255 * 32) * (16 * 255);
 
 struct Weights {
   int w00 = 0, w01 = 0, w10 = 0, w11 = 0;
@@ -299,13 +305,18 @@ VGGT_SLAM_AVX2 void MismatchSumsAvx2(const uint8_t* frame,
                                      const Layout& layout,
                                      int64_t* b1,
                                      int64_t* b2) {
-  constexpr int kMaxChunks = 16;
   const int num_chunks = kNumChunks > 0 ? kNumChunks : layout.num_chunks;
+  // Every pair of chunks adds to the same lanes; they are widened to int64
+  // before they can overflow.
+  const int flush_rows = static_cast<int>(
+      std::max<int64_t>(1,
+                        std::numeric_limits<int32_t>::max() /
+                            (std::max(num_chunks / 2, 1) * kMaxPairProduct)));
   const int* starts = layout.chunk_starts;
   const __m256i top_weights = PairWeights(w.w00, w.w01);
   const __m256i bottom_weights = PairWeights(w.w10, w.w11);
   // Each row's bottom pairs are the next row's top pairs.
-  __m256i top[kMaxChunks];
+  __m256i top[kMaxFastChunks];
   for (int c = 0; c < num_chunks; ++c) top[c] = PixelPairs(frame + starts[c]);
   __m256i sum1 = _mm256_setzero_si256(), sum2 = sum1;
   __m256i lanes1 = sum1, lanes2 = sum1;
@@ -340,8 +351,7 @@ VGGT_SLAM_AVX2 void MismatchSumsAvx2(const uint8_t* frame,
       AddProducts(diff, gx + c * kChunk, &odd1);
       AddProducts(diff, gy + c * kChunk, &odd2);
     }
-    // A lane gains at most 2 * 8160 * 4080 per row: 16 rows fit in int32.
-    if (y % 16 == 15) {
+    if ((y + 1) % flush_rows == 0) {
       FlushLanes(&sum1, &lanes1, &odd1);
       FlushLanes(&sum2, &lanes2, &odd2);
     }
@@ -373,9 +383,20 @@ using WindowInterpolation = TensorSums (*)(Plane<uint8_t>,
                                            const Layout&,
                                            int16_t*);
 
+bool UseFastKernels(LucasKanadeKernel kernel, int num_chunks) {
+#ifdef VGGT_SLAM_LK_AVX2
+  return kernel == LucasKanadeKernel::kFastest && CpuHasAvx2() &&
+         num_chunks <= kMaxFastChunks;
+#else
+  (void)kernel;
+  (void)num_chunks;
+  return false;
+#endif
+}
+
 MismatchSums ChooseMismatchSums(LucasKanadeKernel kernel, int num_chunks) {
 #ifdef VGGT_SLAM_LK_AVX2
-  if (kernel == LucasKanadeKernel::kFastest && CpuHasAvx2()) {
+  if (UseFastKernels(kernel, num_chunks)) {
     switch (num_chunks) {
       case 2:
         return &MismatchSumsAvx2<2>;
@@ -387,17 +408,19 @@ MismatchSums ChooseMismatchSums(LucasKanadeKernel kernel, int num_chunks) {
         return &MismatchSumsAvx2<0>;
     }
   }
-#else
-  (void)num_chunks;
 #endif
   (void)kernel;
+  (void)num_chunks;
   return &MismatchSumsPortable;
 }
 
-WindowInterpolation ChooseWindowInterpolation() {
+WindowInterpolation ChooseWindowInterpolation(LucasKanadeKernel kernel,
+                                              int num_chunks) {
 #ifdef VGGT_SLAM_LK_AVX2
-  if (CpuHasAvx2()) return &InterpolateWindowAvx2;
+  if (UseFastKernels(kernel, num_chunks)) return &InterpolateWindowAvx2;
 #endif
+  (void)kernel;
+  (void)num_chunks;
   return &InterpolateWindowPortable;
 }
 
@@ -426,8 +449,14 @@ bool LucasKanadeTemplate::HasFastKernels() {
 LucasKanadeTemplate::LucasKanadeTemplate(
     const cv::Mat& keyframe,
     const std::vector<cv::Point2f>& corners,
-    const LucasKanadeOptions& options)
+    const LucasKanadeOptions& options,
+    LucasKanadeKernel kernel)
     : options_(options), size_(keyframe.size()), corners_(corners) {
+  if (keyframe.empty() || keyframe.type() != CV_8UC1) {
+    VGGT_SLAM_THROW_INPUT(
+        "Lucas-Kanade keyframe: expected a non-empty "
+        "8-bit grey image");
+  }
   const int window = options_.window_px;
   if (window < kChunk) {
     VGGT_SLAM_THROW_INPUT("Lucas-Kanade window of "
@@ -456,7 +485,8 @@ LucasKanadeTemplate::LucasKanadeTemplate(
       static_cast<size_t>(window) * kPlanes * padded_width_;
   windows_.resize(corners_.size() * num_levels);
   values_.resize(windows_.size() * window_size);
-  const WindowInterpolation interpolate = ChooseWindowInterpolation();
+  const WindowInterpolation interpolate =
+      ChooseWindowInterpolation(kernel, layout.num_chunks);
   const cv::Point2f half_window((window - 1) * 0.5f, (window - 1) * 0.5f);
   for (int level = 0; level < num_levels; ++level) {
     const cv::Mat& image = pyramid[2 * level];
@@ -513,6 +543,9 @@ void LucasKanadeTemplate::Track(const cv::Mat& frame,
                                 std::vector<cv::Point2f>* tracked,
                                 std::vector<uint8_t>* status,
                                 LucasKanadeKernel kernel) const {
+  VGGT_SLAM_CHECK(frame.size() == size_ && frame.type() == CV_8UC1,
+                  "Lucas-Kanade: the frame must be 8-bit grey and of the "
+                  "keyframe's size");
   const int window = options_.window_px;
   std::vector<cv::Mat> pyramid;
   cv::buildOpticalFlowPyramid(
@@ -523,8 +556,8 @@ void LucasKanadeTemplate::Track(const cv::Mat& frame,
                       padded_width_};
   const MismatchSums mismatch = ChooseMismatchSums(kernel, layout.num_chunks);
   // OpenCV's clamping of the criteria; the update is compared squared.
-  const int max_iterations = std::min(options_.max_iterations, 100);
-  const double epsilon = std::min(options_.epsilon, 10.0);
+  const int max_iterations = std::clamp(options_.max_iterations, 0, 100);
+  const double epsilon = std::clamp(options_.epsilon, 0.0, 10.0);
   const double epsilon_squared = epsilon * epsilon;
   const cv::Point2f half_window((window - 1) * 0.5f, (window - 1) * 0.5f);
 

@@ -31,6 +31,7 @@ struct LucasKanadeOptions {
 
 // Which implementation of the integer kernels runs; they give identical
 // results (the sums are exact), so this matters only for speed and tests.
+// kFastest is AVX2 where the CPU has it and the window is at most 128 px.
 enum class LucasKanadeKernel { kFastest, kPortable };
 
 // The keyframe's side: for every pyramid level and corner, the bilinearly
@@ -38,12 +39,16 @@ enum class LucasKanadeKernel { kFastest, kPortable };
 // Immutable once built; Track may run on several threads at once.
 class LucasKanadeTemplate {
  public:
-  // `keyframe`: 8-bit grey. Throws InputError when options.window_px < 8.
+  // `keyframe`: 8-bit grey. Throws InputError when it is not, or when
+  // options.window_px < 8. Memory: 6 * window_px * ceil(window_px / 8) * 8
+  // bytes per corner and level (12 MB for 1000 corners, 4 levels, 21 px).
   LucasKanadeTemplate(const cv::Mat& keyframe,
                       const std::vector<cv::Point2f>& corners,
-                      const LucasKanadeOptions& options);
+                      const LucasKanadeOptions& options,
+                      LucasKanadeKernel kernel = LucasKanadeKernel::kFastest);
 
-  // Tracks every corner into `frame` (8-bit grey, the keyframe's size).
+  // Tracks every corner into `frame` (8-bit grey, the keyframe's size: the
+  // caller checks; a mismatch is an internal error).
   // tracked[i] is where corner i moved; status[i] is 0 where OpenCV would
   // report it lost (window off the image or too little texture).
   void Track(const cv::Mat& frame,

@@ -72,9 +72,9 @@ Tracks OurTracks(const LucasKanadeTemplate& tracker,
 // How far our tracks are from OpenCV's.
 struct Agreement {
   int num_status_differ = 0;
-  int num_tracked = 0;          // tracked by both
-  int num_within = 0;           // of those, within `tolerance` px
-  double max_difference = 0.0;  // px, over those tracked by both
+  int num_tracked = 0;        // tracked by both
+  int num_within = 0;         // of those, within `tolerance` px
+  int num_within_coarse = 0;  // of those, within 0.05 px
   double mean_disparity_difference = 0.0;
 };
 
@@ -98,8 +98,8 @@ Agreement Compare(const Tracks& ours,
     if (ours.status[i] == 0 || reference.status[i] == 0) continue;
     ++agreement.num_tracked;
     const double difference = cv::norm(ours.points[i] - reference.points[i]);
-    agreement.max_difference = std::max(agreement.max_difference, difference);
     if (difference <= tolerance) ++agreement.num_within;
+    if (difference <= 0.05) ++agreement.num_within_coarse;
   }
   agreement.mean_disparity_difference =
       std::abs(ours_sum / std::max(ours_count, 1) -
@@ -111,7 +111,9 @@ TEST(LucasKanadeTest, TracksAsOpenCvDoesOnRealFrames) {
   // 7-Scenes kitchen: the keyframe against frames from 1 to 12 frames later
   // (0.5 to ~60 px of motion). OpenCV sums in float, we in exact integers:
   // the tracks may differ by rounding, which can move where an iteration
-  // stops (OpenCV's own stopping step is 0.01 px), nothing more.
+  // stops (OpenCV's own stopping step is 0.01 px), or a corner's status
+  // where its tensor or window sits on OpenCV's threshold. With Debian's
+  // OpenCV 4.6 no status differs and all tracks agree to 0.01 px.
   const cv::Mat keyframe = SevenScenesFrame(0);
   const std::vector<cv::Point2f> corners = Corners(keyframe);
   ASSERT_GT(corners.size(), 500u);
@@ -123,35 +125,92 @@ TEST(LucasKanadeTest, TracksAsOpenCvDoesOnRealFrames) {
     const Agreement agreement =
         Compare(OurTracks(tracker, frame), reference, corners, 1e-3);
     SCOPED_TRACE("frame " + std::to_string(later));
-    EXPECT_EQ(agreement.num_status_differ, 0);
+    EXPECT_LE(agreement.num_status_differ, 2);
     EXPECT_GT(agreement.num_tracked, 500);
     EXPECT_GE(agreement.num_within, agreement.num_tracked * 99 / 100);
-    EXPECT_LT(agreement.max_difference, 0.05);
+    EXPECT_GE(agreement.num_within_coarse, agreement.num_tracked * 995 / 1000);
     EXPECT_LT(agreement.mean_disparity_difference, 1e-3);
   }
 }
 
-TEST(LucasKanadeTest, TheKernelsGiveIdenticalTracks) {
-  // The sums are exact integers, so the vector and portable kernels must
-  // agree to the bit (on a CPU without AVX2 both are the portable one).
-  const cv::Mat keyframe = SevenScenesFrame(100);
-  const std::vector<cv::Point2f> corners = Corners(keyframe);
-  const LucasKanadeTemplate tracker(keyframe, corners, LucasKanadeOptions());
-  for (int later : {101, 106}) {
-    const cv::Mat frame = SevenScenesFrame(later);
-    const Tracks fast = OurTracks(tracker, frame);
-    const Tracks portable =
-        OurTracks(tracker, frame, LucasKanadeKernel::kPortable);
-    ASSERT_EQ(fast.points.size(), corners.size());
-    for (size_t i = 0; i < corners.size(); ++i) {
-      ASSERT_EQ(fast.status[i], portable.status[i]) << i;
-      ASSERT_EQ(fast.points[i].x, portable.points[i].x) << i;
-      ASSERT_EQ(fast.points[i].y, portable.points[i].y) << i;
+// Stripes of period 4 px, strong across x and weak across y (a usable
+// tensor with gradients near Scharr's maximum), and a frame that is white
+// where the stripes' x gradient is positive and black where it is not: the
+// first iteration's window sums are then as large as the kernels' int32
+// lanes must hold.
+cv::Mat Stripes() {
+  cv::Mat stripes(240, 320, CV_8UC1);
+  for (int y = 0; y < stripes.rows; ++y) {
+    for (int x = 0; x < stripes.cols; ++x) {
+      stripes.at<uint8_t>(y, x) =
+          static_cast<uint8_t>(200 * ((x / 2) % 2) + 55 * ((y / 2) % 2));
     }
+  }
+  return stripes;
+}
+
+cv::Mat AgainstTheGradient(const cv::Mat& image) {
+  cv::Mat dx;
+  cv::Scharr(image, dx, CV_32F, 1, 0);
+  cv::Mat frame(image.size(), CV_8UC1);
+  for (int y = 0; y < image.rows; ++y) {
+    for (int x = 0; x < image.cols; ++x) {
+      frame.at<uint8_t>(y, x) = dx.at<float>(y, x) > 0 ? 255 : 0;
+    }
+  }
+  return frame;
+}
+
+void ExpectIdentical(const Tracks& fast, const Tracks& portable) {
+  ASSERT_EQ(fast.points.size(), portable.points.size());
+  for (size_t i = 0; i < fast.points.size(); ++i) {
+    ASSERT_EQ(fast.status[i], portable.status[i]) << i;
+    ASSERT_EQ(fast.points[i].x, portable.points[i].x) << i;
+    ASSERT_EQ(fast.points[i].y, portable.points[i].y) << i;
+  }
+}
+
+TEST(LucasKanadeTest, TheKernelsGiveIdenticalTracks) {
+  // The sums are exact integers, so the AVX2 and portable kernels (the
+  // keyframe's windows and the per-iteration sums) must agree to the bit,
+  // for every chunk layout: 1 to 4 chunks (templated), 5 to 16 (the
+  // general kernel), and over 128 px (portable in both). On a CPU without
+  // AVX2 both are the portable one.
+  const cv::Mat keyframe = SevenScenesFrame(100);
+  const cv::Mat frame = SevenScenesFrame(106);
+  std::vector<cv::Point2f> corners = Corners(keyframe);
+  corners.resize(std::min<size_t>(corners.size(), 150));
+  const cv::Mat stripes = Stripes();
+  const cv::Mat moved = AgainstTheGradient(stripes);
+  std::vector<cv::Point2f> stripe_corners;
+  for (int y = 40; y < 200; y += 22) {
+    for (int x = 40; x < 280; x += 26) stripe_corners.emplace_back(x + 0.5f, y);
+  }
+  for (int window : {8, 15, 16, 21, 32, 33, 40, 80, 128, 136}) {
+    SCOPED_TRACE("window " + std::to_string(window));
+    LucasKanadeOptions options;
+    options.window_px = window;
+    const LucasKanadeTemplate fast(keyframe, corners, options);
+    const LucasKanadeTemplate portable(
+        keyframe, corners, options, LucasKanadeKernel::kPortable);
+    ExpectIdentical(OurTracks(fast, frame),
+                    OurTracks(portable, frame, LucasKanadeKernel::kPortable));
+    const LucasKanadeTemplate fast_stripes(stripes, stripe_corners, options);
+    const LucasKanadeTemplate portable_stripes(
+        stripes, stripe_corners, options, LucasKanadeKernel::kPortable);
+    ExpectIdentical(
+        OurTracks(fast_stripes, moved),
+        OurTracks(portable_stripes, moved, LucasKanadeKernel::kPortable));
   }
   if (!LucasKanadeTemplate::HasFastKernels()) {
     GTEST_SKIP() << "no AVX2 on this CPU: only the portable kernel ran";
   }
+}
+
+TEST(LucasKanadeTest, RejectsAKeyframeThatIsNotGrey) {
+  EXPECT_THROW(
+      LucasKanadeTemplate(cv::Mat(240, 320, CV_8UC3), {}, LucasKanadeOptions()),
+      InputError);
 }
 
 TEST(LucasKanadeTest, RecoversAKnownShift) {
@@ -210,9 +269,9 @@ TEST(LucasKanadeTest, MatchesOpenCvAtTheEdgesAndOnSmallPyramids) {
   for (uint8_t s : reference.status) num_lost += s == 0 ? 1 : 0;
   EXPECT_GT(num_lost, 0);
   const Agreement agreement = Compare(ours, reference, corners, 1e-3);
-  EXPECT_EQ(agreement.num_status_differ, 0);
+  EXPECT_LE(agreement.num_status_differ, 1);
   EXPECT_GT(agreement.num_tracked, 10);
-  EXPECT_LT(agreement.max_difference, 0.05);
+  EXPECT_GE(agreement.num_within_coarse, agreement.num_tracked - 1);
 }
 
 TEST(LucasKanadeTest, RejectsWindowsNarrowerThanAChunk) {

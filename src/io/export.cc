@@ -873,12 +873,13 @@ StreamedTracks StreamKeyframes(
   // The next keyframe's maps are read (in reconstruct: the cache file, the
   // image's decoding and resizing) on another thread while this one is
   // processed; the calls stay one at a time and in order.
+  const auto load = [&input](size_t index) { return input.load_maps(index); };
   std::future<ExportMaps> next;
-  if (num_frames > 0) next = std::async(std::launch::async, input.load_maps, 0);
+  if (num_frames > 0) next = std::async(std::launch::async, load, 0);
   for (int k = 0; k < num_frames; ++k) {
     ExportMaps maps = next.get();
     if (k + 1 < num_frames) {
-      next = std::async(std::launch::async, input.load_maps, k + 1);
+      next = std::async(std::launch::async, load, k + 1);
     }
     FrameGeometry& frame = geometry[k];
     frame.mapping =

@@ -361,10 +361,11 @@ void Pipeline::ReadAhead(
   });
   try {
     for (bool first = true;; first = false) {
-      const Timer wait;
+      const Timer timer;
       std::optional<AssembledSubmap> submap = queue.Pop();
-      result_.timings.input_wait_s += wait.ElapsedSeconds();
-      if (first) result_.timings.first_input_wait_s = wait.ElapsedSeconds();
+      const double waited = timer.ElapsedSeconds();
+      result_.timings.input_wait_s += waited;
+      if (first) result_.timings.first_input_wait_s = waited;
       if (!submap) break;
       compute(std::move(*submap));
     }
