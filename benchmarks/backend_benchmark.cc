@@ -18,11 +18,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <ctime>
 #include <map>
 #include <string>
 #include <vector>
 
+#include "timing.h"
 #include "vggt_slam/backend/submap_graph.h"
 #include "vggt_slam/util/timer.h"
 
@@ -131,15 +131,6 @@ Stats Summarise(std::vector<double> seconds) {
   return stats;
 }
 
-// CPU time of this process: the development machine is shared (load ~10 on
-// 2 cores while this was written), so wall time overstates the cost.
-double CpuSeconds() {
-  timespec now{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &now);
-  return static_cast<double>(now.tv_sec) +
-         1e-9 * static_cast<double>(now.tv_nsec);
-}
-
 struct Sample {
   int nodes_after = 0;
   bool loop = false;
@@ -169,9 +160,9 @@ std::vector<Sample> Run(const Settings& settings,
     for (int k = 0; k < kSubmapSize; ++k) keyframes.push_back(next_keyframe++);
     regular_of_submap[submap_index] = regular.size();
     regular.push_back(Predict(settings, submap_index++, keyframes, false));
-    double cpu = CpuSeconds();
+    double cpu = bench::CpuSeconds();
     const SubmapUpdate update = graph.AddSubmap(regular.back());
-    cpu = CpuSeconds() - cpu;
+    cpu = bench::CpuSeconds() - cpu;
     samples.push_back({graph.num_nodes(),
                        false,
                        update.total_time_s,
@@ -193,14 +184,14 @@ std::vector<Sample> Run(const Settings& settings,
         regular[regular_of_submap.at(node.submap_index)];
     const SubmapPrediction loop = Predict(
         settings, submap_index++, {query_keyframe, retrieved_keyframe}, true);
-    cpu = CpuSeconds();
+    cpu = bench::CpuSeconds();
     const SubmapUpdate closed = graph.AddLoopClosureSubmap(
         loop,
         {graph.NodesOfKeyframe(query_keyframe).front(),
          &query_submap.frames.back()},
         {retrieved_node,
          &retrieved_submap.frames[static_cast<size_t>(node.frame_index)]});
-    cpu = CpuSeconds() - cpu;
+    cpu = bench::CpuSeconds() - cpu;
     samples.push_back({graph.num_nodes(),
                        true,
                        closed.total_time_s,
@@ -287,9 +278,9 @@ void ReportFullResolutionAlignment() {
   for (int trial = 0; trial < 5; ++trial) {
     SubmapGraph graph;
     graph.AddSubmap(a);
-    const double cpu = CpuSeconds();
+    const double cpu = bench::CpuSeconds();
     seconds.push_back(graph.AddSubmap(b).alignment_time_s);
-    cpu_seconds.push_back(CpuSeconds() - cpu);
+    cpu_seconds.push_back(bench::CpuSeconds() - cpu);
   }
   std::printf(
       "\nthreshold + scale estimation at 518x392 (17 frames): median %.1f ms "

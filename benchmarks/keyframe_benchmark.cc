@@ -13,25 +13,18 @@
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
-#include <ctime>
 #include <filesystem>
 #include <opencv2/core/utility.hpp>
 #include <string>
 #include <vector>
 
+#include "timing.h"
 #include "vggt_slam/frontend/keyframes.h"
 #include "vggt_slam/io/image.h"
 #include "vggt_slam/util/image.h"
 
 namespace vggt_slam {
 namespace {
-
-double CpuSeconds() {
-  timespec now{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &now);
-  return static_cast<double>(now.tv_sec) +
-         1e-9 * static_cast<double>(now.tv_nsec);
-}
 
 struct Pass {
   double cpu_s = 0.0;
@@ -40,7 +33,7 @@ struct Pass {
 
 Pass RunPass(const std::vector<std::filesystem::path>& frames, bool ours) {
   Pass pass;
-  const double start = CpuSeconds();
+  const double start = bench::CpuSeconds();
   KeyframeSelector selector;
   size_t colour_bytes = 0;  // keeps the keyframes' decoding observable
   for (const std::filesystem::path& path : frames) {
@@ -53,7 +46,7 @@ Pass RunPass(const std::vector<std::filesystem::path>& frames, bool ours) {
     ++pass.num_keyframes;
     if (ours) colour_bytes += ReadImage(path).pixels.size();
   }
-  pass.cpu_s = CpuSeconds() - start;
+  pass.cpu_s = bench::CpuSeconds() - start;
   if (ours && colour_bytes == 0) std::fprintf(stderr, "no keyframe decoded\n");
   return pass;
 }

@@ -1,5 +1,5 @@
-// Wall-clock and process-CPU timing for the hand-run network benchmarks
-// (pe_core_benchmark, sam3_benchmark): header-only, no libtorch.
+// Wall-clock and process-CPU timing for the hand-run benchmarks:
+// header-only, no libtorch.
 #pragma once
 
 #include <algorithm>

@@ -27,13 +27,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <ctime>
 #include <iostream>
 #include <memory>
 #include <sstream>
 #include <string>
 #include <vector>
 
+#include "timing.h"
 #include "vggt_model.h"
 #include "vggt_slam/nn/precision.h"
 #include "vggt_slam/util/string.h"
@@ -48,18 +48,12 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-double CpuSeconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return t.tv_sec + 1e-9 * t.tv_nsec;
-}
-
 // Wall and CPU seconds since construction.
 struct Stopwatch {
   Clock::time_point wall = Clock::now();
-  double cpu = CpuSeconds();
+  double cpu = bench::CpuSeconds();
   double Wall() const { return Seconds(wall); }
-  double Cpu() const { return CpuSeconds() - cpu; }
+  double Cpu() const { return bench::CpuSeconds() - cpu; }
 };
 
 double PeakRssGiB() {
