@@ -69,6 +69,11 @@ struct Layout {
   }
 };
 
+Layout LayoutOf(const std::vector<int>& chunk_starts, int window) {
+  const int num_chunks = static_cast<int>(chunk_starts.size());
+  return Layout{chunk_starts.data(), num_chunks, window, num_chunks * kChunk};
+}
+
 struct TensorSums {
   int64_t a11 = 0, a12 = 0, a22 = 0;
 };
@@ -431,6 +436,11 @@ cv::Point WindowCorner(cv::Point2f top_left) {
                    static_cast<int>(std::floor(top_left.y)));
 }
 
+// What OpenCV subtracts from a point to get its window's top-left corner.
+cv::Point2f HalfWindow(int window) {
+  return cv::Point2f((window - 1) * 0.5f, (window - 1) * 0.5f);
+}
+
 bool InsideBorder(cv::Point corner, int window, cv::Size level) {
   return corner.x >= -window && corner.x < level.width && corner.y >= -window &&
          corner.y < level.height;
@@ -465,11 +475,9 @@ LucasKanadeTemplate::LucasKanadeTemplate(
   for (int start = 0; start < window; start += kChunk) {
     chunk_starts_.push_back(std::min(start, window - kChunk));
   }
-  padded_width_ = static_cast<int>(chunk_starts_.size()) * kChunk;
-  const Layout layout{chunk_starts_.data(),
-                      static_cast<int>(chunk_starts_.size()),
-                      window,
-                      padded_width_};
+  values_per_window_ = static_cast<size_t>(window) * kPlanes *
+                       LayoutOf(chunk_starts_, window).padded_width;
+  const Layout layout = LayoutOf(chunk_starts_, window);
 
   std::vector<cv::Mat> pyramid;
   max_level_ = cv::buildOpticalFlowPyramid(keyframe,
@@ -481,13 +489,11 @@ LucasKanadeTemplate::LucasKanadeTemplate(
                                            cv::BORDER_CONSTANT,
                                            /*tryReuseInputImage=*/false);
   const int num_levels = max_level_ + 1;
-  const size_t window_size =
-      static_cast<size_t>(window) * kPlanes * padded_width_;
   windows_.resize(corners_.size() * num_levels);
-  values_.resize(windows_.size() * window_size);
+  values_.resize(windows_.size() * values_per_window_);
   const WindowInterpolation interpolate =
       ChooseWindowInterpolation(kernel, layout.num_chunks);
-  const cv::Point2f half_window((window - 1) * 0.5f, (window - 1) * 0.5f);
+  const cv::Point2f half_window = HalfWindow(window);
   for (int level = 0; level < num_levels; ++level) {
     const cv::Mat& image = pyramid[2 * level];
     // The gradients as two planes, with the zero border OpenCV gives them.
@@ -515,7 +521,7 @@ LucasKanadeTemplate::LucasKanadeTemplate(
           corner,
           BilinearWeights(top_left.x - corner.x, top_left.y - corner.y),
           layout,
-          values_.data() + index * window_size);
+          values_.data() + index * values_per_window_);
       result.a11 = static_cast<float>(sums.a11) * kSumScale;
       result.a12 = static_cast<float>(sums.a12) * kSumScale;
       result.a22 = static_cast<float>(sums.a22) * kSumScale;
@@ -533,10 +539,9 @@ LucasKanadeTemplate::LucasKanadeTemplate(
 }
 
 const int16_t* LucasKanadeTemplate::WindowValues(int corner, int level) const {
-  const size_t window_size =
-      static_cast<size_t>(options_.window_px) * kPlanes * padded_width_;
   return values_.data() +
-         (static_cast<size_t>(corner) * (max_level_ + 1) + level) * window_size;
+         (static_cast<size_t>(corner) * (max_level_ + 1) + level) *
+             values_per_window_;
 }
 
 void LucasKanadeTemplate::Track(const cv::Mat& frame,
@@ -550,16 +555,13 @@ void LucasKanadeTemplate::Track(const cv::Mat& frame,
   std::vector<cv::Mat> pyramid;
   cv::buildOpticalFlowPyramid(
       frame, pyramid, cv::Size(window, window), max_level_, false);
-  const Layout layout{chunk_starts_.data(),
-                      static_cast<int>(chunk_starts_.size()),
-                      window,
-                      padded_width_};
+  const Layout layout = LayoutOf(chunk_starts_, window);
   const MismatchSums mismatch = ChooseMismatchSums(kernel, layout.num_chunks);
   // OpenCV's clamping of the criteria; the update is compared squared.
   const int max_iterations = std::clamp(options_.max_iterations, 0, 100);
   const double epsilon = std::clamp(options_.epsilon, 0.0, 10.0);
   const double epsilon_squared = epsilon * epsilon;
-  const cv::Point2f half_window((window - 1) * 0.5f, (window - 1) * 0.5f);
+  const cv::Point2f half_window = HalfWindow(window);
 
   tracked->assign(corners_.size(), cv::Point2f());
   status->assign(corners_.size(), 1);

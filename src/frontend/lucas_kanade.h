@@ -82,7 +82,7 @@ class LucasKanadeTemplate {
   // the window's edge (overlapping the one before; its repeated columns
   // carry zero gradients so that every column counts once).
   std::vector<int> chunk_starts_;
-  int padded_width_ = 0;
+  size_t values_per_window_ = 0;  // int16 per corner and level
   std::vector<cv::Point2f> corners_;
   std::vector<Window> windows_;  // [corner][level]
   // [corner][level][row][value, d/dx, d/dy][padded column], in 1/32 grey

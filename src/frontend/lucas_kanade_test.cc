@@ -174,8 +174,13 @@ TEST(LucasKanadeTest, TheKernelsGiveIdenticalTracks) {
   // The sums are exact integers, so the AVX2 and portable kernels (the
   // keyframe's windows and the per-iteration sums) must agree to the bit,
   // for every chunk layout: 1 to 4 chunks (templated), 5 to 16 (the
-  // general kernel), and over 128 px (portable in both). On a CPU without
-  // AVX2 both are the portable one.
+  // general kernel), and over 128 px (portable in both).
+#if defined(__x86_64__)
+  // On x86-64 the fast kernels are built in and used wherever the CPU has
+  // AVX2, so that this test compares two different implementations there.
+  EXPECT_EQ(LucasKanadeTemplate::HasFastKernels(),
+            __builtin_cpu_supports("avx2") != 0);
+#endif
   const cv::Mat keyframe = SevenScenesFrame(100);
   const cv::Mat frame = SevenScenesFrame(106);
   std::vector<cv::Point2f> corners = Corners(keyframe);
@@ -201,9 +206,6 @@ TEST(LucasKanadeTest, TheKernelsGiveIdenticalTracks) {
     ExpectIdentical(
         OurTracks(fast_stripes, moved),
         OurTracks(portable_stripes, moved, LucasKanadeKernel::kPortable));
-  }
-  if (!LucasKanadeTemplate::HasFastKernels()) {
-    GTEST_SKIP() << "no AVX2 on this CPU: only the portable kernel ran";
   }
 }
 
